@@ -1,0 +1,46 @@
+//! clap definitions and dispatch. Stage code never sees these types.
+use clap::{Parser, Subcommand};
+
+/// calib: drag, solids-pressure and solids-viscosity closures from first principles.
+#[derive(Parser, Debug)]
+#[command(name = "calib", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub cmd: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+}
+
+/// Prints exactly one JSON object on stdout.
+pub fn emit_json(v: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(v).unwrap_or_else(|_| "{}".into()));
+}
+
+/// Maps an error to the exit code of interfaces.md and prints one line.
+pub fn report_error(e: &anyhow::Error) -> i32 {
+    let code = e
+        .chain()
+        .find_map(|c| c.downcast_ref::<calib::core::CalibError>())
+        .map(|c| c.exit_code())
+        .unwrap_or(1);
+    eprintln!("calib: {e}");
+    code
+}
+
+pub fn main_entry() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let res: anyhow::Result<i32> = match cli.cmd {};
+    match res {
+        Ok(code) => code,
+        Err(e) => report_error(&e),
+    }
+}

@@ -1,0 +1,15 @@
+//! DPM stage: soft-sphere particles in periodic boxes, solids pressure y
+//! (virial) and shear viscosity μ (Green-Kubo) against kinetic theory.
+pub mod bench;
+pub mod case;
+pub mod contact;
+pub mod gk;
+pub mod init;
+pub mod neighbor;
+pub mod sim;
+pub mod stage;
+pub mod stats;
+
+pub use case::{CaseResult, CaseSpec, run_case};
+pub use contact::ContactLaw;
+pub use sim::Sim;

@@ -1,0 +1,1 @@
+//! Stage sweep (filled below).

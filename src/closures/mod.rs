@@ -7,3 +7,8 @@ pub mod expr;
 pub mod rdf;
 pub mod solids;
 pub mod sphere;
+pub mod law;
+pub mod registry;
+
+pub use law::{Kind, Law};
+pub mod file;

@@ -1,4 +1,6 @@
 //! clap definitions and dispatch. Stage code never sees these types.
+pub mod closures;
+
 use clap::{Parser, Subcommand};
 
 /// calib: drag, solids-pressure and solids-viscosity closures from first principles.
@@ -11,6 +13,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Built-in and fitted closure laws: list, evaluate, export.
+    #[command(subcommand)]
+    Closures(closures::ClosuresCmd),
 }
 
 /// Prints exactly one JSON object on stdout.
@@ -38,7 +43,9 @@ pub fn main_entry() -> i32 {
             return code;
         }
     };
-    let res: anyhow::Result<i32> = match cli.cmd {};
+    let res: anyhow::Result<i32> = match cli.cmd {
+        Command::Closures(c) => closures::dispatch(c),
+    };
     match res {
         Ok(code) => code,
         Err(e) => report_error(&e),

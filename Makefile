@@ -1,0 +1,35 @@
+# calib: the two commands a new user needs are `make calibrate` and `make test`.
+CARGO ?= cargo
+BIN   := target/release/calib
+PRESET ?= quick
+
+.PHONY: all build calibrate test bench report clean
+
+all: build
+
+build:
+	$(CARGO) build --release
+
+# All stages that exist, in dependency order, with the quick preset.
+calibrate: build
+	$(BIN) calibrate --preset $(PRESET)
+
+# Unit, validation and regression tests (release profile: the one compiled
+# profile for tests and runs), then the independent Python re-evaluation of
+# every built-in law and of an exported closure file.
+test: build
+	$(CARGO) test --release
+	python3 tools/check_closures.py laws $(BIN)
+	$(BIN) closures export wen-yu carnahan-starling lun1984 --out target/check-reference-closures.json
+	python3 tools/check_closures.py file target/check-reference-closures.json
+	@if [ -f reports/closures.json ]; then python3 tools/check_closures.py file reports/closures.json; fi
+
+bench: build
+	$(BIN) bench --json
+
+report: build
+	$(BIN) report
+
+clean:
+	rm -rf data/*/ reports/*.svg reports/*.png reports/*.csv reports/index.html reports/index.md
+	$(CARGO) clean

@@ -1,0 +1,3 @@
+//! The fit stage: argmin fits of drag, bidisperse, pressure and viscosity
+//! closures to the LBM and DPM artifacts, written as `closures.json`.
+pub mod lsq;

@@ -1,5 +1,6 @@
 //! clap definitions and dispatch. Stage code never sees these types.
 pub mod closures;
+pub mod dpm;
 
 use clap::{Parser, Subcommand};
 
@@ -16,6 +17,9 @@ pub enum Command {
     /// Built-in and fitted closure laws: list, evaluate, export.
     #[command(subcommand)]
     Closures(closures::ClosuresCmd),
+    /// DPM stage: soft-sphere solids pressure and viscosity.
+    #[command(subcommand)]
+    Dpm(dpm::DpmCmd),
 }
 
 /// Prints exactly one JSON object on stdout.
@@ -45,6 +49,7 @@ pub fn main_entry() -> i32 {
     };
     let res: anyhow::Result<i32> = match cli.cmd {
         Command::Closures(c) => closures::dispatch(c),
+        Command::Dpm(c) => dpm::dispatch(c),
     };
     match res {
         Ok(code) => code,

@@ -39,8 +39,9 @@ pub struct CaseSpec {
     pub viscosity: bool,
     /// Target maximum overlap / d.
     pub overlap: f64,
-    /// dt / t_c.
-    pub dt_frac: f64,
+    /// dt / t_c; None = 1/100 at e = 1 (keeps the NVE energy drift below
+    /// 1e-4 over long runs) and 1/50 for e < 1.
+    pub dt_frac: Option<f64>,
     /// Relative error targets (auto mode).
     pub y_target: f64,
     pub mu_target: f64,
@@ -66,7 +67,7 @@ impl Default for CaseSpec {
             pressure: true,
             viscosity: true,
             overlap: 0.01,
-            dt_frac: 0.02,
+            dt_frac: None,
             y_target: 0.05,
             mu_target: 0.10,
             max_time: 400.0,
@@ -91,7 +92,9 @@ impl CaseSpec {
         check_range("e", self.e, Range::open_closed(0.0, 1.0))?;
         check_range("friction", self.friction, Range::closed(0.0, 10.0))?;
         check_range("overlap", self.overlap, Range::closed(1e-4, 0.05))?;
-        check_range("dt_frac", self.dt_frac, Range::open_closed(0.0, 0.02))?;
+        if let Some(f) = self.dt_frac {
+            check_range("dt_frac", f, Range::open_closed(0.0, 0.02))?;
+        }
         check_range("skin", self.skin, Range::closed(0.05, 1.0))?;
         check_range("y_target", self.y_target, Range::open(0.0, 1.0))?;
         check_range("mu_target", self.mu_target, Range::open(0.0, 1.0))?;
@@ -229,14 +232,14 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let k = stiffness_for_overlap(spec.overlap, design_speed(theta, n_coll), 1.0, meff);
     let law = ContactLaw::new(1.0, 1.0, k, spec.e, spec.friction)?;
     let t_c = law.t_c();
-    let dt = spec.dt_frac * t_c;
+    let dt = spec.dt_frac.unwrap_or(if spec.e >= 1.0 { 0.01 } else { 0.02 }) * t_c;
 
     // initial state
     let mut sim = grown_state(law, phi, n, theta, dt, spec.skin, spec.t_grow, spec.seed);
     let mut total_steps = (spec.t_grow / dt).ceil() as u64;
     if spec.e < 1.0 {
         let power_guess = nf * dissipation_kt(phi, spec.e, theta);
-        sim.thermostat = Some(Thermostat::new(theta, 5, 2.0 / omega, 10.0 / omega, power_guess, seeded(spec.seed, 3)));
+        sim.thermostat = Some(Thermostat::new(theta, 5, 10.0 / omega, 2.0 / omega, power_guess, seeded(spec.seed, 3)));
     }
 
     // equilibration: windows of ~10 collisions per particle; at least 3
@@ -290,7 +293,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     };
     let fixed_blocks = spec.time.map(|t| ((t / t_block).round() as usize).max(1));
     let mut lags: Vec<f64> = Vec::new();
-    let mut diss_sum = 0.0;
+    let mut diss_sum;
     loop {
         let mut mt = if spec.viscosity { Some(MultiTau::new(12, 16, 2, levels)) } else { None };
         let mut th_sum = 0.0;

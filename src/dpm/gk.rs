@@ -4,11 +4,11 @@
 //! components counted twice plus the three traceless diagonal ones, which
 //! averages all five independent components.
 //!
-//! Plateau rule: t* is the first lag beyond `t_min` (a few contact times,
-//! past the collisional peak) at which the block-mean integrand falls below
-//! twice its standard error over the blocks (or below zero), capped at
-//! `t_max`; μ of each block is its running integral at t*, μ = the block
-//! mean and its error the standard error over blocks.
+//! Plateau rule: with I(t) the block-mean running integral and σ_I(t) its
+//! standard error over blocks, t1 is the first lag ≥ `t_min` at which the
+//! further increase I(2 t1) − I(t1) is below its own standard error over the
+//! blocks (the remaining tail is lost in the noise); the plateau time is t* = 2 t1 (capped at `t_max`),
+//! μ = I(t*) and its error σ_I(t*), i.e. the spread of the block integrals.
 use super::stats::{mean_se, running_integral};
 
 /// One production block: the GK integrand V/(10θ)·ΣC(t) (total stress and
@@ -36,31 +36,31 @@ pub fn gk_estimate(lags: &[f64], blocks: &[GkBlock], t_max: f64, t_min: f64) -> 
     if nb == 0 || nl < 2 {
         return GkEstimate { mu: f64::NAN, err: f64::NAN, mu_kin: f64::NAN, t_plateau: f64::NAN };
     }
-    let mut i_star = nl - 1;
+    // usable lags: up to t_max
+    let nl = lags.iter().position(|&t| t > t_max).unwrap_or(nl).max(2);
+    let t = &lags[..nl];
+    let run_tot: Vec<Vec<f64>> = blocks.iter().map(|b| running_integral(t, &b.integrand[..nl])).collect();
+    let run_kin: Vec<Vec<f64>> = blocks.iter().map(|b| running_integral(t, &b.integrand_kin[..nl])).collect();
+    let stat = |i: usize| mean_se(&run_tot.iter().map(|r| r[i]).collect::<Vec<f64>>());
+    let idx_at = |tt: f64| t.iter().position(|&x| x >= tt).unwrap_or(nl - 1);
+    let mut i_end = nl - 1;
     for i in 1..nl {
-        if lags[i] > t_max {
-            i_star = i - 1;
-            break;
-        }
-        if lags[i] < t_min {
+        if t[i] < t_min {
             continue;
         }
-        let col: Vec<f64> = blocks.iter().map(|b| b.integrand[i]).collect();
-        let (m, se) = mean_se(&col);
-        if m <= 0.0 || (se.is_finite() && m < 2.0 * se) {
-            i_star = i;
+        let j = idx_at(2.0 * t[i]);
+        if j >= nl - 1 && t[nl - 1] < 2.0 * t[i] {
+            break;
+        }
+        let (dm, ds) = mean_se(&run_tot.iter().map(|r| r[j] - r[i]).collect::<Vec<f64>>());
+        if !ds.is_finite() || dm < ds {
+            i_end = j;
             break;
         }
     }
-    let t = &lags[..=i_star];
-    let per_block = |f: &dyn Fn(&GkBlock) -> &Vec<f64>| -> Vec<f64> {
-        blocks.iter().map(|b| *running_integral(t, &f(b)[..=i_star]).last().unwrap_or(&f64::NAN)).collect()
-    };
-    let tot = per_block(&|b| &b.integrand);
-    let kin = per_block(&|b| &b.integrand_kin);
-    let (mu, err) = mean_se(&tot);
-    let (mu_kin, _) = mean_se(&kin);
-    GkEstimate { mu, err, mu_kin, t_plateau: lags[i_star] }
+    let (mu, err) = stat(i_end);
+    let (mu_kin, _) = mean_se(&run_kin.iter().map(|r| r[i_end]).collect::<Vec<f64>>());
+    GkEstimate { mu, err, mu_kin, t_plateau: t[i_end] }
 }
 
 #[cfg(test)]
@@ -69,8 +69,8 @@ mod tests {
 
     #[test]
     fn exponential_integrand_plateau() {
-        // integrand 2 e^{-t} with block noise: the rule stops where the mean
-        // is below 2 s.e. and integrates to ~2
+        // integrand 2 e^{-t} with block-to-block noise: the rule stops where
+        // the running integral has levelled off within its error, near 2
         let lags: Vec<f64> = (0..400).map(|i| i as f64 * 0.05).collect();
         let blocks: Vec<GkBlock> = (0..8)
             .map(|b| {
@@ -80,7 +80,7 @@ mod tests {
             })
             .collect();
         let g = gk_estimate(&lags, &blocks, 15.0, 0.0);
-        assert!(g.t_plateau > 3.0 && g.t_plateau < 6.0, "{}", g.t_plateau);
+        assert!(g.t_plateau > 2.0 && g.t_plateau < 15.0, "{}", g.t_plateau);
         assert!((g.mu - 2.0).abs() < 0.05, "{}", g.mu);
         assert!(g.err > 0.0);
     }

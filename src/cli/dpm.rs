@@ -1,0 +1,166 @@
+//! `calib dpm case|run|bench`.
+use anyhow::Result;
+use calib::artifacts::Store;
+use calib::core::CalibError;
+use calib::dpm::bench::{BenchSpec, run_bench};
+use calib::dpm::stage::{load_config, run_stage};
+use calib::dpm::{CaseSpec, run_case};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Subcommand, Debug)]
+pub enum DpmCmd {
+    /// One homogeneous periodic-box case (soft spheres), result on stdout with --json.
+    Case(CaseArgs),
+    /// A sweep over phi, e, friction from a preset -> data/dpm/<id>/.
+    Run(RunArgs),
+    /// Force-loop throughput (particle-steps per second) and 2-thread scaling.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CaseArgs {
+    /// Solids volume fraction, (0, 0.58].
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
+    pub phi: f64,
+    /// Normal restitution coefficient, (0, 1].
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub e: f64,
+    /// Coulomb friction coefficient mu_t (0: no tangential force, no rotation).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub friction: f64,
+    /// Number of particles.
+    #[arg(long, default_value_t = 256)]
+    pub n: usize,
+    /// Production time (reduced units sqrt(m d^2/theta)); default: run until
+    /// y is within 5 % and mu within 10 % (statistical), capped by --max-time.
+    #[arg(long, allow_negative_numbers = true)]
+    pub time: Option<f64>,
+    /// Production-time cap when --time is not given.
+    #[arg(long, default_value_t = 400.0)]
+    pub max_time: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// What to measure: pressure, viscosity or both (comma separated).
+    #[arg(long, default_value = "pressure,viscosity")]
+    pub measure: String,
+    /// Target maximum overlap / d (sets the stiffness).
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub overlap: f64,
+    /// Time step / contact time (<= 1/50); default 1/100 at e = 1, 1/50 for e < 1.
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt_frac: Option<f64>,
+    /// Growth time of the initial state (random positions, diameter grown to d).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub t_grow: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[arg(long)]
+    pub config: PathBuf,
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Number of particles.
+    #[arg(long, default_value_t = 32000)]
+    pub n: usize,
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
+    pub phi: f64,
+    /// Timed steps per measurement.
+    #[arg(long, default_value_t = 400)]
+    pub steps: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses `--measure pressure,viscosity`.
+pub fn parse_measure(s: &str) -> std::result::Result<(bool, bool), CalibError> {
+    let (mut p, mut v) = (false, false);
+    for part in s.split(',').map(str::trim).filter(|x| !x.is_empty()) {
+        match part {
+            "pressure" => p = true,
+            "viscosity" => v = true,
+            other => return Err(CalibError::invalid("measure", other, "pressure, viscosity (comma separated)")),
+        }
+    }
+    if !p && !v {
+        return Err(CalibError::invalid("measure", s, "pressure, viscosity (comma separated)"));
+    }
+    Ok((p, v))
+}
+
+pub fn dispatch(cmd: DpmCmd) -> Result<i32> {
+    match cmd {
+        DpmCmd::Case(a) => case(a),
+        DpmCmd::Run(a) => run(a),
+        DpmCmd::Bench(a) => bench(a),
+    }
+}
+
+fn case(a: CaseArgs) -> Result<i32> {
+    let (pressure, viscosity) = parse_measure(&a.measure)?;
+    let spec = CaseSpec {
+        phi: a.phi,
+        e: a.e,
+        friction: a.friction,
+        n: a.n,
+        time: a.time,
+        max_time: a.max_time,
+        seed: a.seed,
+        pressure,
+        viscosity,
+        overlap: a.overlap,
+        dt_frac: a.dt_frac,
+        t_grow: a.t_grow,
+        ..CaseSpec::default()
+    };
+    let r = run_case(&spec)?;
+    let j = r.to_json();
+    if a.json {
+        super::emit_json(&j);
+    } else {
+        eprintln!(
+            "phi {} e {}: y = {:.4} ± {:.4} (CS {:.4}), mu/mu0 = {:.4} ± {:.4} (Enskog {:.4}), theta {:.4}, max overlap {:.4} d, {:.2} s, {:.3e} particle-steps/s",
+            spec.phi, spec.e, r.y, r.y_err, r.y_cs, r.mu_over_mu0, r.mu_over_mu0_err, r.mu_enskog_over_mu0, r.theta,
+            r.max_overlap_over_d, r.wall_s, r.particle_steps_per_s
+        );
+        eprintln!("{}", r.note);
+    }
+    Ok(if r.converged { 0 } else { 1 })
+}
+
+fn run(a: RunArgs) -> Result<i32> {
+    let cfg = load_config(&a.config)?;
+    let store = Store::new(&a.data);
+    let out = run_stage(&cfg, &store, a.force)?;
+    let j = serde_json::json!({
+        "stage": out.stage, "id": out.id, "path": out.path.display().to_string(), "reused": out.reused,
+    });
+    if a.json {
+        super::emit_json(&j);
+    } else {
+        eprintln!("dpm artifact {} at {}{}", out.id, out.path.display(), if out.reused { " (reused)" } else { "" });
+    }
+    Ok(0)
+}
+
+fn bench(a: BenchArgs) -> Result<i32> {
+    let spec = BenchSpec { n: a.n, phi: a.phi, steps: a.steps };
+    let r = run_bench(&spec)?;
+    if a.json {
+        super::emit_json(&r);
+    } else {
+        eprintln!("{}", serde_json::to_string_pretty(&r)?);
+    }
+    Ok(0)
+}

@@ -53,6 +53,9 @@ pub struct CaseArgs {
     /// Growth time of the initial state (random positions, diameter grown to d).
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub t_grow: f64,
+    /// Write the Green-Kubo running integral (t, mu/mu0, err) as CSV here.
+    #[arg(long)]
+    pub gk_curve: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -125,6 +128,13 @@ fn case(a: CaseArgs) -> Result<i32> {
         ..CaseSpec::default()
     };
     let r = run_case(&spec)?;
+    if let Some(p) = &a.gk_curve {
+        let mut text = String::from("t,mu_over_mu0,err\n");
+        for (t, m, e) in &r.gk_curve {
+            text.push_str(&format!("{t},{m},{e}\n"));
+        }
+        std::fs::write(p, text).map_err(|e| CalibError::io(p, e))?;
+    }
     let j = r.to_json();
     if a.json {
         super::emit_json(&j);

@@ -160,6 +160,8 @@ pub struct CaseResult {
     pub eq_ok: bool,
     /// (production time, y_err, mu_over_mu0_err) after each block.
     pub convergence: Vec<(f64, f64, f64)>,
+    /// Green-Kubo running integral (lag, μ/μ0 block mean, its s.e.).
+    pub gk_curve: Vec<(f64, f64, f64)>,
 }
 
 impl CaseResult {
@@ -221,7 +223,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let dens = 6.0 * phi / PI;
     let g0 = carnahan_starling(phi);
     let tau_eta = (MU0 / (dens * g0)).max(1.0 / omega);
-    let mut t_block = if spec.viscosity { (12.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
+    let mut t_block = if spec.viscosity { (20.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
     if let Some(t) = spec.time {
         let nb = ((t / t_block).round() as usize).max(spec.min_blocks);
         t_block = t / nb as f64;
@@ -242,10 +244,10 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
         sim.thermostat = Some(Thermostat::new(theta, 5, 10.0 / omega, 2.0 / omega, power_guess, seeded(spec.seed, 3)));
     }
 
-    // equilibration: windows of ~10 collisions per particle; at least 3
-    // windows (30 collisions per particle) and until y of two successive
+    // equilibration: windows of ~5 collisions per particle (at least 0.5); at least 3
+    // windows (15 collisions per particle) and until y of two successive
     // windows agrees within 3 %; at most 12 windows
-    let t_win = (10.0 / omega).max(0.5);
+    let t_win = (5.0 / omega).max(0.5);
     let win_steps = (t_win / dt).ceil() as u64;
     let mut y_prev = f64::NAN;
     let mut eq_ok = false;
@@ -369,11 +371,12 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let (y, y_err) = y_estimate(&acc);
     let th_mean = acc.th.iter().sum::<f64>() / acc.th.len() as f64;
     let y_coll = acc.w.iter().sum::<f64>() / acc.w.len() as f64 / theta;
-    let (mu, mu_err, mu_kin, plateau_t) = if spec.viscosity {
+    let (mu, mu_err, mu_kin, plateau_t, gk_curve) = if spec.viscosity {
         let g = gk_estimate(&lags, &blocks, t_block / 3.0, 2.0 * t_c);
-        (g.mu, g.err, g.mu_kin, g.t_plateau)
+        let c = g.curve.iter().map(|&(t, m, e)| (t, m / MU0, e / MU0)).collect();
+        (g.mu, g.err, g.mu_kin, g.t_plateau, c)
     } else {
-        (f64::NAN, f64::NAN, f64::NAN, f64::NAN)
+        (f64::NAN, f64::NAN, f64::NAN, f64::NAN, Vec::new())
     };
     let e_end = sim.energy();
     let energy_drift = match &sim.thermostat {
@@ -436,6 +439,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
         eq_time,
         eq_ok,
         convergence,
+        gk_curve,
     })
 }
 

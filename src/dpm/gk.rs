@@ -7,7 +7,9 @@
 //! Plateau rule: with I(t) the block-mean running integral and σ_I(t) its
 //! standard error over blocks, t1 is the first lag ≥ `t_min` at which the
 //! further increase I(2 t1) − I(t1) is below its own standard error over the
-//! blocks (the remaining tail is lost in the noise); the plateau time is t* = 2 t1 (capped at `t_max`),
+//! blocks (the remaining tail is lost in the noise); the plateau time is
+//! t* = 4 t1 (two more doublings, so that a slow tail hidden in the noise is
+//! still integrated; capped at `t_max`),
 //! μ = I(t*) and its error σ_I(t*), i.e. the spread of the block integrals.
 use super::stats::{mean_se, running_integral};
 
@@ -20,13 +22,15 @@ pub struct GkBlock {
 }
 
 /// A Green-Kubo estimate.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GkEstimate {
     pub mu: f64,
     pub err: f64,
     /// Kinetic-kinetic part at the same plateau time.
     pub mu_kin: f64,
     pub t_plateau: f64,
+    /// (lag, block-mean running integral, its standard error) up to t_max.
+    pub curve: Vec<(f64, f64, f64)>,
 }
 
 /// Applies the plateau rule to blocks on the common lag grid `lags`.
@@ -34,7 +38,7 @@ pub fn gk_estimate(lags: &[f64], blocks: &[GkBlock], t_max: f64, t_min: f64) -> 
     let nl = lags.len();
     let nb = blocks.len();
     if nb == 0 || nl < 2 {
-        return GkEstimate { mu: f64::NAN, err: f64::NAN, mu_kin: f64::NAN, t_plateau: f64::NAN };
+        return GkEstimate { mu: f64::NAN, err: f64::NAN, mu_kin: f64::NAN, t_plateau: f64::NAN, curve: Vec::new() };
     }
     // usable lags: up to t_max
     let nl = lags.iter().position(|&t| t > t_max).unwrap_or(nl).max(2);
@@ -54,13 +58,15 @@ pub fn gk_estimate(lags: &[f64], blocks: &[GkBlock], t_max: f64, t_min: f64) -> 
         }
         let (dm, ds) = mean_se(&run_tot.iter().map(|r| r[j] - r[i]).collect::<Vec<f64>>());
         if !ds.is_finite() || dm < ds {
-            i_end = j;
+            // two more doublings: the slow tail below the noise is kept
+            i_end = idx_at(4.0 * t[i]);
             break;
         }
     }
     let (mu, err) = stat(i_end);
     let (mu_kin, _) = mean_se(&run_kin.iter().map(|r| r[i_end]).collect::<Vec<f64>>());
-    GkEstimate { mu, err, mu_kin, t_plateau: t[i_end] }
+    let curve = (0..nl).map(|i| { let (m, e) = stat(i); (t[i], m, e) }).collect();
+    GkEstimate { mu, err, mu_kin, t_plateau: t[i_end], curve }
 }
 
 #[cfg(test)]

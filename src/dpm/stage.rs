@@ -1,15 +1,295 @@
-//! Stage sweep (filled below).
-use crate::artifacts::{StageOutcome, Store};
+//! `calib dpm run`: a sweep over φ × e × μ_t from a preset
+//! (stages/dpm.<preset>.json) into `data/dpm/<id>/` with per-case resume.
+//!
+//! Tables (the fit stage reads these names):
+//! - `cases`: phi, e, friction, n, theta, y, y_err, y_kin, y_coll, mu, mu_err,
+//!   mu_over_mu0, mu_over_mu0_err, mu_le_over_mu0, mu_le_over_mu0_err (NaN:
+//!   Lees-Edwards not implemented), collision_rate, dissipation_rate,
+//!   dissipation_theory, max_overlap_over_d, energy_drift, production_time,
+//!   steps, wall_s, particle_steps_per_s, converged (+ y_cs, mu_enskog_over_mu0,
+//!   collision_rate_theory, mu_kin).
+//! - `convergence`: phi, e, friction, production_time, y_err, mu_over_mu0_err.
+//! - `gk_curves`: phi, e, friction, t, mu_over_mu0, err (running GK integral).
+use super::case::{CaseResult, CaseSpec, run_case};
+use crate::artifacts::{Col, StageOutcome, Store, Table};
+use crate::core::progress::bar;
 use crate::core::{CalibError, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
 use std::path::Path;
+use std::sync::Mutex;
+use std::time::Instant;
 
-#[derive(Debug, Clone)]
-pub struct DpmConfig;
-
-pub fn load_config(_path: &Path) -> Result<DpmConfig> {
-    Err(CalibError::Other("not yet".into()))
+/// The JSON preset, defaults filled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpmConfig {
+    #[serde(default = "d_preset")]
+    pub preset: String,
+    pub phis: Vec<f64>,
+    #[serde(default = "d_es")]
+    pub es: Vec<f64>,
+    #[serde(default = "d_frictions")]
+    pub frictions: Vec<f64>,
+    #[serde(default = "d_measure")]
+    pub measure: Vec<String>,
+    #[serde(default = "d_n")]
+    pub n: usize,
+    /// Fixed production time per case; null = run to the targets (capped by max_time).
+    #[serde(default)]
+    pub time: Option<f64>,
+    #[serde(default = "d_y_target")]
+    pub y_target: f64,
+    #[serde(default = "d_mu_target")]
+    pub mu_target: f64,
+    #[serde(default = "d_max_time")]
+    pub max_time: f64,
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+    #[serde(default = "d_overlap")]
+    pub overlap: f64,
+    #[serde(default)]
+    pub dt_frac: Option<f64>,
+    #[serde(default = "d_t_grow")]
+    pub t_grow: f64,
+    #[serde(default = "d_min_blocks")]
+    pub min_blocks: usize,
+    /// Cases run concurrently (each case is single-threaded below 4096 particles).
+    #[serde(default = "d_parallel_cases")]
+    pub parallel_cases: bool,
 }
 
-pub fn run_stage(_cfg: &DpmConfig, _store: &Store, _force: bool) -> Result<StageOutcome> {
-    Err(CalibError::Other("not yet".into()))
+fn d_preset() -> String {
+    "custom".into()
+}
+fn d_es() -> Vec<f64> {
+    vec![1.0]
+}
+fn d_frictions() -> Vec<f64> {
+    vec![0.0]
+}
+fn d_measure() -> Vec<String> {
+    vec!["pressure".into(), "viscosity".into()]
+}
+fn d_n() -> usize {
+    108
+}
+fn d_y_target() -> f64 {
+    0.05
+}
+fn d_mu_target() -> f64 {
+    0.10
+}
+fn d_max_time() -> f64 {
+    400.0
+}
+fn d_seed() -> u64 {
+    1
+}
+fn d_overlap() -> f64 {
+    0.01
+}
+fn d_t_grow() -> f64 {
+    3.0
+}
+fn d_min_blocks() -> usize {
+    8
+}
+fn d_parallel_cases() -> bool {
+    true
+}
+
+impl DpmConfig {
+    /// The case specs of the sweep, in table order (φ outer, then e, then μ_t).
+    pub fn cases(&self) -> Result<Vec<CaseSpec>> {
+        let mut pressure = false;
+        let mut viscosity = false;
+        for m in &self.measure {
+            match m.as_str() {
+                "pressure" => pressure = true,
+                "viscosity" => viscosity = true,
+                other => return Err(CalibError::invalid("measure", other, "pressure, viscosity")),
+            }
+        }
+        if self.phis.is_empty() || self.es.is_empty() || self.frictions.is_empty() {
+            return Err(CalibError::invalid("phis/es/frictions", "[]", "non-empty lists"));
+        }
+        let mut out = Vec::new();
+        for (ip, &phi) in self.phis.iter().enumerate() {
+            for (ie, &e) in self.es.iter().enumerate() {
+                for (ifr, &friction) in self.frictions.iter().enumerate() {
+                    let spec = CaseSpec {
+                        phi,
+                        e,
+                        friction,
+                        n: self.n,
+                        time: self.time,
+                        seed: self.seed + (ip * 10_000 + ie * 100 + ifr) as u64,
+                        pressure,
+                        viscosity,
+                        overlap: self.overlap,
+                        dt_frac: self.dt_frac,
+                        y_target: self.y_target,
+                        mu_target: self.mu_target,
+                        max_time: self.max_time,
+                        min_blocks: self.min_blocks,
+                        t_grow: self.t_grow,
+                        ..CaseSpec::default()
+                    };
+                    spec.validate()?;
+                    out.push(spec);
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Reads and validates a preset file.
+pub fn load_config(path: &Path) -> Result<DpmConfig> {
+    let text = std::fs::read_to_string(path).map_err(|e| CalibError::io(path, e))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), e.to_string()))?;
+    config_from_json(&v, &path.display().to_string())
+}
+
+/// Parses a config value (defaults filled) and validates every case.
+pub fn config_from_json(v: &Value, origin: &str) -> Result<DpmConfig> {
+    let cfg: DpmConfig = serde_json::from_value(v.clone()).map_err(|e| CalibError::bad_file(origin, e.to_string()))?;
+    cfg.cases()?;
+    Ok(cfg)
+}
+
+fn case_key(s: &CaseSpec) -> String {
+    format!("phi={},e={},friction={}", s.phi, s.e, s.friction)
+}
+
+fn record_of(r: &CaseResult) -> Value {
+    let mut j = r.to_json();
+    j["convergence"] = json!(r.convergence.iter().map(|c| json!([c.0, c.1, nan_null(c.2)])).collect::<Vec<_>>());
+    j["gk_curve"] = json!(r.gk_curve.iter().map(|c| json!([c.0, nan_null(c.1), nan_null(c.2)])).collect::<Vec<_>>());
+    j
+}
+
+fn nan_null(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+fn num(v: &Value, k: &str) -> f64 {
+    v.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// Runs the sweep (resuming finished cases) and writes the artifact.
+pub fn run_stage(cfg: &DpmConfig, store: &Store, force: bool) -> Result<StageOutcome> {
+    let resolved = serde_json::to_value(cfg)?;
+    let id = store.id_for("dpm", &resolved, &[]);
+    if !force && store.exists("dpm", &id) {
+        return Ok(StageOutcome { stage: "dpm".into(), id: id.clone(), path: store.path("dpm", &id), reused: true });
+    }
+    let t0 = Instant::now();
+    let specs = cfg.cases()?;
+    let log = Mutex::new(store.case_log("dpm", &id)?);
+    let pb = bar(specs.len() as u64, "dpm cases");
+    let run_one = |s: &CaseSpec| -> Result<Value> {
+        let key = case_key(s);
+        if let Some(v) = log.lock().map_err(|_| CalibError::Other("case log poisoned".into()))?.get(&key).cloned() {
+            pb.inc(1);
+            return Ok(v);
+        }
+        let r = run_case(s)?;
+        let rec = record_of(&r);
+        log.lock().map_err(|_| CalibError::Other("case log poisoned".into()))?.record(&key, rec.clone())?;
+        pb.inc(1);
+        Ok(rec)
+    };
+    let recs: Vec<Result<Value>> =
+        if cfg.parallel_cases { specs.par_iter().map(run_one).collect() } else { specs.iter().map(run_one).collect() };
+    pb.finish_and_clear();
+    let recs: Vec<Value> = recs.into_iter().collect::<Result<_>>()?;
+
+    let f = |k: &str| Col::F64(recs.iter().map(|r| num(r, k)).collect());
+    let cases = Table::new()
+        .with("phi", f("phi"))
+        .with("e", f("e"))
+        .with("friction", f("friction"))
+        .with("n", Col::I64(recs.iter().map(|r| r["n"].as_i64().unwrap_or(0)).collect()))
+        .with("theta", f("theta"))
+        .with("y", f("y"))
+        .with("y_err", f("y_err"))
+        .with("y_kin", f("y_kin"))
+        .with("y_coll", f("y_coll"))
+        .with("mu", f("mu"))
+        .with("mu_err", f("mu_err"))
+        .with("mu_over_mu0", f("mu_over_mu0"))
+        .with("mu_over_mu0_err", f("mu_over_mu0_err"))
+        .with("mu_le_over_mu0", Col::F64(vec![f64::NAN; recs.len()]))
+        .with("mu_le_over_mu0_err", Col::F64(vec![f64::NAN; recs.len()]))
+        .with("collision_rate", f("collision_rate"))
+        .with("dissipation_rate", f("dissipation_rate"))
+        .with("dissipation_theory", f("dissipation_theory"))
+        .with("max_overlap_over_d", f("max_overlap_over_d"))
+        .with("energy_drift", f("energy_drift"))
+        .with("production_time", f("production_time"))
+        .with("steps", Col::I64(recs.iter().map(|r| r["steps"].as_i64().unwrap_or(0)).collect()))
+        .with("wall_s", f("wall_s"))
+        .with("particle_steps_per_s", f("particle_steps_per_s"))
+        .with("converged", Col::Bool(recs.iter().map(|r| r["converged"].as_bool().unwrap_or(false)).collect()))
+        .with("y_cs", f("y_carnahan_starling"))
+        .with("mu_enskog_over_mu0", f("mu_enskog_over_mu0"))
+        .with("collision_rate_theory", f("collision_rate_theory"))
+        .with("mu_kin", f("mu_kin"));
+
+    let (mut cp, mut ce, mut cf, mut ct, mut cy, mut cm) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut gp, mut ge, mut gf, mut gt, mut gm, mut gerr) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let arr = |v: &Value, i: usize| v.get(i).and_then(Value::as_f64).unwrap_or(f64::NAN);
+    for r in &recs {
+        for c in r["convergence"].as_array().into_iter().flatten() {
+            cp.push(num(r, "phi"));
+            ce.push(num(r, "e"));
+            cf.push(num(r, "friction"));
+            ct.push(arr(c, 0));
+            cy.push(arr(c, 1));
+            cm.push(arr(c, 2));
+        }
+        for c in r["gk_curve"].as_array().into_iter().flatten() {
+            gp.push(num(r, "phi"));
+            ge.push(num(r, "e"));
+            gf.push(num(r, "friction"));
+            gt.push(arr(c, 0));
+            gm.push(arr(c, 1));
+            gerr.push(arr(c, 2));
+        }
+    }
+    let convergence = Table::new()
+        .with("phi", Col::F64(cp))
+        .with("e", Col::F64(ce))
+        .with("friction", Col::F64(cf))
+        .with("production_time", Col::F64(ct))
+        .with("y_err", Col::F64(cy))
+        .with("mu_over_mu0_err", Col::F64(cm));
+    let curves = Table::new()
+        .with("phi", Col::F64(gp))
+        .with("e", Col::F64(ge))
+        .with("friction", Col::F64(gf))
+        .with("t", Col::F64(gt))
+        .with("mu_over_mu0", Col::F64(gm))
+        .with("err", Col::F64(gerr));
+
+    let mut w = store.begin("dpm", &id, resolved, vec![])?;
+    w.write_table("cases", &cases)?;
+    w.write_table("convergence", &convergence)?;
+    w.write_table("gk_curves", &curves)?;
+    let n_conv = recs.iter().filter(|r| r["converged"].as_bool() == Some(true)).count();
+    w.set_extra(
+        "summary",
+        json!({
+            "cases": recs.len(), "converged": n_conv,
+            "units": "reduced m = d = 1, theta = 1; mu in sqrt(m theta)/d^2; mu0 = (5/16) sqrt(1/pi) (no 1.016 factor)",
+            "lees_edwards": "not implemented: mu_le_* columns are NaN",
+            "gk_plateau_rule": "first lag t1 >= 2 t_c whose increment I(2 t1) - I(t1) is below its block standard error; mu = I(4 t1), capped at t_block/3",
+        }),
+    );
+    w.timing("total_s", t0.elapsed().as_secs_f64());
+    let path = w.commit()?;
+    Ok(StageOutcome { stage: "dpm".into(), id, path, reused: false })
 }

@@ -1,0 +1,133 @@
+//! The fast cell/Verlet-list force loop against the O(N²) reference,
+//! determinism across thread counts, NVE energy drift, thermostat momentum.
+use calib::core::PeriodicBox;
+use calib::core::rng::{seeded, uniform};
+use calib::dpm::bench::lattice_state;
+use calib::dpm::contact::ContactLaw;
+use calib::dpm::neighbor::{NeighborList, compute_forces, compute_forces_reference};
+use calib::dpm::{CaseSpec, run_case};
+
+fn random_system(n: usize, l: f64, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let mut r = seeded(seed, 0);
+    let mut u = || uniform(&mut r);
+    let x = (0..n).map(|_| [u() * l, u() * l, u() * l]).collect();
+    let v = (0..n).map(|_| [u() - 0.5, u() - 0.5, u() - 0.5]).collect();
+    let w = (0..n).map(|_| [u() - 0.5, u() - 0.5, u() - 0.5]).collect();
+    (x, v, w)
+}
+
+fn compare(n: usize, l: f64, mu_t: f64) {
+    let law = ContactLaw::new(1.0, 1.0, 1e4, 0.8, mu_t).unwrap();
+    let pbox = PeriodicBox::cube(l);
+    let (x, v, w) = random_system(n, l, 11);
+    let (fr, tr, sr) = compute_forces_reference(&law, &pbox, &x, &v, &w);
+    let mut list = NeighborList::new(0.3);
+    list.build(&pbox, &x, 1.0);
+    let mut f = vec![[0.0; 3]; n];
+    let mut t = vec![[0.0; 3]; n];
+    let w_in = if mu_t > 0.0 { w.clone() } else { Vec::new() };
+    if mu_t == 0.0 {
+        t.clear();
+    }
+    for parallel in [false, true] {
+        let s = compute_forces(&law, &pbox, &x, &v, &w_in, &list, &mut f, &mut t, parallel);
+        assert!(sr.contacts > n as u64 / 4, "test needs contacts: {}", sr.contacts);
+        assert_eq!(s.contacts, sr.contacts);
+        let scale = fr.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+        for i in 0..n {
+            for a in 0..3 {
+                assert!((f[i][a] - fr[i][a]).abs() <= 1e-12 * scale, "force {i},{a}: {} vs {}", f[i][a], fr[i][a]);
+                if mu_t > 0.0 {
+                    assert!((t[i][a] - tr[i][a]).abs() <= 1e-12 * scale, "torque {i},{a}");
+                }
+            }
+        }
+        for a in 0..6 {
+            assert!((s.virial[a] - sr.virial[a]).abs() <= 1e-10 * sr.virial[0].abs(), "virial {a}");
+        }
+        assert!((s.power - sr.power).abs() <= 1e-10 * sr.power.abs());
+        assert!((s.energy - sr.energy).abs() <= 1e-10 * sr.energy.abs());
+        assert_eq!(s.max_overlap, sr.max_overlap);
+    }
+}
+
+#[test]
+fn cell_list_matches_all_pairs_reference() {
+    // cells path (8 cells per edge), with and without friction
+    compare(1500, 12.0, 0.0);
+    compare(1500, 12.0, 0.4);
+    // small box: the list falls back to an all-pairs build
+    compare(60, 3.5, 0.4);
+}
+
+#[test]
+fn parallel_is_deterministic_for_any_thread_count() {
+    let base = lattice_state(6000, 0.35, 3).unwrap();
+    let run = |threads: usize, parallel: bool| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut s = base.clone();
+        s.parallel = parallel;
+        pool.install(|| {
+            for _ in 0..300 {
+                s.step();
+            }
+        });
+        (s.x, s.v, s.sums)
+    };
+    let a = run(1, false);
+    let b = run(1, true);
+    let c = run(2, true);
+    assert!(a.2.contacts > 0);
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.0, c.0);
+    assert_eq!(a.1, c.1);
+    assert_eq!(a.2, c.2);
+}
+
+#[test]
+fn nve_energy_drift_below_1e4() {
+    // e = 1 default time step t_c/100; 256 particles, 10 time units
+    // (about 13 000 collisions)
+    let spec = CaseSpec { phi: 0.3, e: 1.0, n: 256, time: Some(10.0), viscosity: false, seed: 4, ..CaseSpec::default() };
+    let r = run_case(&spec).unwrap();
+    println!("energy drift {:e}, max overlap {}", r.energy_drift, r.max_overlap_over_d);
+    assert!(r.energy_drift.abs() < 1e-4, "drift {}", r.energy_drift);
+    assert!(r.max_overlap_over_d <= 0.0105, "overlap {}", r.max_overlap_over_d);
+}
+
+#[test]
+fn same_seed_same_result_and_thermostat_conserves_momentum() {
+    let spec = CaseSpec { phi: 0.25, e: 0.7, n: 64, time: Some(1.0), viscosity: false, t_grow: 1.0, seed: 9, ..CaseSpec::default() };
+    let a = run_case(&spec).unwrap();
+    let b = run_case(&spec).unwrap();
+    assert_eq!(a.y, b.y);
+    assert_eq!(a.y_err, b.y_err);
+    let c = run_case(&CaseSpec { seed: 10, ..spec.clone() }).unwrap();
+    assert_ne!(a.y, c.y);
+    // θ held near 1 by the thermostat
+    assert!((a.theta - 1.0).abs() < 0.05, "theta {}", a.theta);
+    assert!(a.dissipation_rate > 0.0);
+}
+
+#[test]
+fn thermostat_kicks_conserve_total_momentum() {
+    use calib::dpm::contact::{design_speed, stiffness_for_overlap};
+    use calib::dpm::init::grown_state;
+    use calib::dpm::sim::Thermostat;
+    let k = stiffness_for_overlap(0.01, design_speed(1.0, 1e4), 1.0, 0.5);
+    let law = ContactLaw::new(1.0, 1.0, k, 0.8, 0.0).unwrap();
+    let dt = 0.02 * law.t_c();
+    let mut sim = grown_state(law, 0.2, 100, 1.0, dt, 0.25, 0.5, 5);
+    sim.thermostat = Some(Thermostat::new(1.0, 5, 1.0, 0.2, 50.0, seeded(5, 3)));
+    let p0 = sim.momentum();
+    for _ in 0..5000 {
+        sim.step();
+    }
+    let p = sim.momentum();
+    let th = sim.thermostat.as_ref().unwrap();
+    assert!(th.injected > 10.0, "the thermostat must have worked: {}", th.injected);
+    // without the mean subtraction |P| would random-walk to ~ sqrt(N·kicks)·σ ≈ 1
+    for a in 0..3 {
+        assert!((p[a] - p0[a]).abs() < 1e-11, "P_{a} = {}", p[a]);
+    }
+}

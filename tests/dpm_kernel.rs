@@ -92,7 +92,7 @@ fn nve_energy_drift_below_1e4() {
     let r = run_case(&spec).unwrap();
     println!("energy drift {:e}, max overlap {}", r.energy_drift, r.max_overlap_over_d);
     assert!(r.energy_drift.abs() < 1e-4, "drift {}", r.energy_drift);
-    assert!(r.max_overlap_over_d <= 0.0105, "overlap {}", r.max_overlap_over_d);
+    assert!(r.max_overlap_over_d <= 0.01, "overlap {}", r.max_overlap_over_d);
 }
 
 #[test]

@@ -10,7 +10,7 @@ use super::gk::{GkBlock, gk_estimate};
 use super::init::{grown_state, rescale_to};
 use super::sim::{Sim, Thermostat};
 use super::stats::{MultiTau, block_average};
-use crate::closures::rdf::carnahan_starling;
+use crate::closures::rdf::{carnahan_starling, carnahan_starling_dphi};
 use crate::closures::solids::{ENSKOG_C, enskog_viscosity, pressure_cs};
 use crate::core::rng::seeded;
 use crate::core::{CalibError, Range, Result, check_range};
@@ -133,6 +133,9 @@ pub struct CaseResult {
     /// Collisional pressure / (n m θ_ref) = ⟨Σ r·F⟩/(3N θ_ref); y = y_coll/y_kin.
     pub y_coll: f64,
     pub y_cs: f64,
+    /// Estimated relative bias of y from the spring softness (Barker-Henderson
+    /// diameter d − √(πθ/2k)): −3 (1 + φ g0'/g0) √(πθ/2k)/d.
+    pub y_softness_bias: f64,
     pub mu: f64,
     pub mu_err: f64,
     /// Kinetic-kinetic part of μ (the rest is potential + cross).
@@ -172,6 +175,7 @@ impl CaseResult {
             "phi": self.spec.phi, "e": self.spec.e, "friction": self.spec.friction, "n": self.spec.n,
             "theta": f(self.theta), "y": f(self.y), "y_err": f(self.y_err),
             "y_kin": f(self.y_kin), "y_coll": f(self.y_coll), "y_carnahan_starling": f(self.y_cs),
+            "y_softness_bias": f(self.y_softness_bias),
             "mu": f(self.mu), "mu_err": f(self.mu_err), "mu_kin": f(self.mu_kin),
             "mu_over_mu0": f(self.mu_over_mu0), "mu_over_mu0_err": f(self.mu_over_mu0_err),
             "mu_enskog_over_mu0": f(self.mu_enskog_over_mu0), "gk_plateau_t": f(self.plateau_t),
@@ -414,6 +418,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
         y_kin: th_mean / theta,
         y_coll,
         y_cs: pressure_cs(phi, spec.e),
+        y_softness_bias: -3.0 * (1.0 + phi * carnahan_starling_dphi(phi) / g0) * (PI * theta / (2.0 * k)).sqrt(),
         mu,
         mu_err,
         mu_kin,

@@ -72,9 +72,11 @@ pub fn stiffness_for_overlap(overlap: f64, v_design: f64, d: f64, meff: f64) -> 
 /// Design normal speed for a run with `n_coll` expected binary collisions at
 /// temperature θ: the collision-flux-weighted normal relative speed has
 /// P(v_n > v) = exp(−v²/(4θ)), so the expected largest of n_coll collisions is
-/// v ≈ √(4θ ln n_coll). Never below 4√θ (numerics-notes.md).
+/// v ≈ √(4θ ln n_coll); v²/4θ − ln n_coll of the largest is Gumbel
+/// distributed, so √(4θ (ln n_coll + 3)) is exceeded in about 5 % of runs. Never below 4√θ
+/// (numerics-notes.md).
 pub fn design_speed(theta: f64, n_coll: f64) -> f64 {
-    let lnn = n_coll.max(1.0).ln();
+    let lnn = n_coll.max(1.0).ln() + 3.0;
     (4.0 * theta * lnn).sqrt().max(4.0 * theta.sqrt())
 }
 
@@ -198,8 +200,8 @@ mod tests {
         // stiffness from overlap: undamped overlap at v_design equals target
         let k = stiffness_for_overlap(0.01, 5.0, 1.0, 0.5);
         assert!((undamped_max_overlap(5.0, k, 0.5) - 0.01).abs() < 1e-15);
-        assert!(design_speed(1.0, 10.0) == 4.0);
-        assert!((design_speed(1.0, 1e6) - (4.0 * 1e6f64.ln()).sqrt()).abs() < 1e-12);
+        assert!(design_speed(1.0, 1.0) == 4.0);
+        assert!((design_speed(1.0, 1e6) - (4.0 * (1e6f64.ln() + 3.0)).sqrt()).abs() < 1e-12);
     }
 
     #[test]

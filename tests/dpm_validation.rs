@@ -64,7 +64,7 @@ fn virial_pressure_inelastic_follows_lun_factor() {
 
 #[test]
 fn green_kubo_viscosity_matches_enskog() {
-    for (phi, time, seed) in [(0.1, 300.0, 2), (0.2, 150.0, 3), (0.3, 200.0, 4)] {
+    for (phi, time, seed) in [(0.1, 600.0, 2), (0.2, 300.0, 3), (0.3, 300.0, 4)] {
         let spec = CaseSpec {
             phi,
             e: 1.0,

@@ -227,7 +227,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let dens = 6.0 * phi / PI;
     let g0 = carnahan_starling(phi);
     let tau_eta = (MU0 / (dens * g0)).max(1.0 / omega);
-    let mut t_block = if spec.viscosity { (20.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
+    let mut t_block = if spec.viscosity { (40.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
     if let Some(t) = spec.time {
         let nb = ((t / t_block).round() as usize).max(spec.min_blocks);
         t_block = t / nb as f64;
@@ -348,8 +348,8 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
         }
         // error after this block
         let (y, y_err) = y_estimate(&acc);
-        let t_max = t_block / 3.0;
-        let gk = if blocks.len() >= 2 { Some(gk_estimate(&lags, &blocks, t_max, 2.0 * t_c)) } else { None };
+        let t_max = t_block / 4.0;
+        let gk = if blocks.len() >= 2 { Some(gk_estimate(&lags, &blocks, t_max, tau_eta)) } else { None };
         let mu_rel = gk.as_ref().map(|g| g.err / g.mu).unwrap_or(f64::INFINITY);
         convergence.push((
             prod_steps as f64 * dt,
@@ -376,7 +376,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let th_mean = acc.th.iter().sum::<f64>() / acc.th.len() as f64;
     let y_coll = acc.w.iter().sum::<f64>() / acc.w.len() as f64 / theta;
     let (mu, mu_err, mu_kin, plateau_t, gk_curve) = if spec.viscosity {
-        let g = gk_estimate(&lags, &blocks, t_block / 3.0, 2.0 * t_c);
+        let g = gk_estimate(&lags, &blocks, t_block / 4.0, tau_eta);
         let c = g.curve.iter().map(|&(t, m, e)| (t, m / MU0, e / MU0)).collect();
         (g.mu, g.err, g.mu_kin, g.t_plateau, c)
     } else {

@@ -5,7 +5,10 @@
 //! averages all five independent components.
 //!
 //! Plateau rule: with I(t) the block-mean running integral and σ_I(t) its
-//! standard error over blocks, t1 is the first lag ≥ `t_min` at which the
+//! standard error over blocks, t1 is the first lag ≥ `t_min` (the caller
+//! passes the kinetic-theory relaxation time max(μ0/(n g0), 1/ω), so that
+//! the flat stretch between the collisional peak and the slow rise is not
+//! taken for the plateau) at which the
 //! further increase I(2 t1) − I(t1) is below its own standard error over the
 //! blocks (the remaining tail is lost in the noise); the plateau time is
 //! t* = 4 t1 (two more doublings, so that a slow tail hidden in the noise is

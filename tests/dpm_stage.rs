@@ -1,0 +1,59 @@
+//! The sweep stage: artifact tables with the column names the fit stage
+//! reads, skip-if-present, per-case resume from the case log.
+use calib::artifacts::{Store, Table};
+use calib::dpm::stage::{config_from_json, run_stage};
+use serde_json::json;
+
+const CASE_COLS: [&str; 26] = [
+    "phi", "e", "friction", "n", "theta", "y", "y_err", "y_kin", "y_coll", "mu", "mu_err", "mu_over_mu0", "mu_over_mu0_err",
+    "mu_le_over_mu0", "mu_le_over_mu0_err", "collision_rate", "dissipation_rate", "dissipation_theory", "max_overlap_over_d",
+    "energy_drift", "production_time", "steps", "wall_s", "particle_steps_per_s", "converged", "y_cs",
+];
+
+fn tiny(seed: u64) -> serde_json::Value {
+    json!({"preset": "test", "phis": [0.2], "es": [1.0, 0.8], "n": 40, "time": 0.6, "t_grow": 0.4, "seed": seed, "min_blocks": 3})
+}
+
+#[test]
+fn sweep_writes_tables_reuses_and_resumes() {
+    let root = std::env::temp_dir().join(format!("calib-dpm-stage-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let store = Store::new(&root);
+    let cfg = config_from_json(&tiny(1), "test").unwrap();
+    let out = run_stage(&cfg, &store, false).unwrap();
+    assert!(!out.reused);
+    let cases = Table::read_csv(&out.path.join("cases.csv")).unwrap();
+    for c in CASE_COLS {
+        assert!(cases.col(c).is_some(), "cases.csv lacks {c}");
+    }
+    assert!(out.path.join("cases.parquet").exists());
+    assert_eq!(cases.rows(), 2);
+    assert_eq!(cases.f64s("e").unwrap(), vec![1.0, 0.8]);
+    let conv = Table::read_csv(&out.path.join("convergence.csv")).unwrap();
+    for c in ["phi", "e", "production_time", "y_err", "mu_over_mu0_err"] {
+        assert!(conv.col(c).is_some(), "convergence.csv lacks {c}");
+    }
+    assert!(conv.rows() >= 4);
+    assert!(out.path.join("convergence.parquet").exists());
+    // Lees-Edwards is not implemented: NaN, never a silent number
+    assert!(cases.f64s("mu_le_over_mu0").unwrap().iter().all(|x| x.is_nan()));
+
+    // same config: reused, no work
+    let again = run_stage(&cfg, &store, false).unwrap();
+    assert!(again.reused);
+    assert_eq!(again.id, out.id);
+
+    // resume: a finished case in the log is taken as is
+    let cfg2 = config_from_json(&tiny(2), "test").unwrap();
+    let id2 = store.id_for("dpm", &serde_json::to_value(&cfg2).unwrap(), &[]);
+    let mut log = store.case_log("dpm", &id2).unwrap();
+    let mut fake = json!({"phi": 0.2, "e": 1.0, "friction": 0.0, "n": 40, "y": 123.0, "converged": true, "steps": 1});
+    fake["convergence"] = json!([[0.1, 0.5, null]]);
+    log.record("phi=0.2,e=1,friction=0", fake).unwrap();
+    let out2 = run_stage(&cfg2, &store, false).unwrap();
+    let cases2 = Table::read_csv(&out2.path.join("cases.csv")).unwrap();
+    let y = cases2.f64s("y").unwrap();
+    assert_eq!(y[0], 123.0, "the logged case must not be recomputed");
+    assert!(y[1] > 0.5 && y[1] < 3.0);
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -86,7 +86,7 @@ fn parallel_is_deterministic_for_any_thread_count() {
 
 #[test]
 fn nve_energy_drift_below_1e4() {
-    // e = 1 default time step t_c/100; 256 particles, 10 time units
+    // e = 1 default time step t_c/140; 256 particles, 10 time units
     // (about 13 000 collisions)
     let spec = CaseSpec { phi: 0.3, e: 1.0, n: 256, time: Some(10.0), viscosity: false, seed: 4, ..CaseSpec::default() };
     let r = run_case(&spec).unwrap();

@@ -47,7 +47,7 @@ pub struct CaseArgs {
     /// Target maximum overlap / d (sets the stiffness).
     #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub overlap: f64,
-    /// Time step / contact time (<= 1/50); default 1/100 at e = 1, 1/50 for e < 1.
+    /// Time step / contact time (<= 1/50); default 1/140 at e = 1, 1/50 for e < 1.
     #[arg(long, allow_negative_numbers = true)]
     pub dt_frac: Option<f64>,
     /// Growth time of the initial state (random positions, diameter grown to d).

@@ -39,8 +39,9 @@ pub struct CaseSpec {
     pub viscosity: bool,
     /// Target maximum overlap / d.
     pub overlap: f64,
-    /// dt / t_c; None = 1/100 at e = 1 (keeps the NVE energy drift below
-    /// 1e-4 over long runs) and 1/50 for e < 1.
+    /// dt / t_c; None = 1/140 at e = 1 (the velocity-Verlet energy error of
+    /// a contact scales as (dt/t_c)²; 1/140 keeps the NVE drift below 1e-4
+    /// over a few hundred time units at N ≈ 100) and 1/50 for e < 1.
     pub dt_frac: Option<f64>,
     /// Relative error targets (auto mode).
     pub y_target: f64,
@@ -149,6 +150,8 @@ pub struct CaseResult {
     pub dissipation_rate: f64,
     pub dissipation_theory: f64,
     pub max_overlap_over_d: f64,
+    /// e = 1: (E_end − E_start)/E_start over production; e < 1: the energy
+    /// balance residual (E_end − E_start − injected + dissipated)/injected.
     pub energy_drift: f64,
     pub production_time: f64,
     pub steps: u64,
@@ -227,7 +230,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let dens = 6.0 * phi / PI;
     let g0 = carnahan_starling(phi);
     let tau_eta = (MU0 / (dens * g0)).max(1.0 / omega);
-    let mut t_block = if spec.viscosity { (40.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
+    let mut t_block = if spec.viscosity { (30.0 * tau_eta).max(2.0) } else { (20.0 / omega).max(0.5) };
     if let Some(t) = spec.time {
         let nb = ((t / t_block).round() as usize).max(spec.min_blocks);
         t_block = t / nb as f64;
@@ -238,7 +241,7 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let k = stiffness_for_overlap(spec.overlap, design_speed(theta, n_coll), 1.0, meff);
     let law = ContactLaw::new(1.0, 1.0, k, spec.e, spec.friction)?;
     let t_c = law.t_c();
-    let dt = spec.dt_frac.unwrap_or(if spec.e >= 1.0 { 0.01 } else { 0.02 }) * t_c;
+    let dt = spec.dt_frac.unwrap_or(if spec.e >= 1.0 { 1.0 / 140.0 } else { 0.02 }) * t_c;
 
     // initial state
     let mut sim = grown_state(law, phi, n, theta, dt, spec.skin, spec.t_grow, spec.seed);
@@ -385,7 +388,8 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let e_end = sim.energy();
     let energy_drift = match &sim.thermostat {
         None => (e_end - e0) / e0,
-        Some(th) => (e_end - e0 - (th.injected - inj0) + diss_sum) / e0,
+        // energy balance residual relative to the energy injected
+        Some(th) => (e_end - e0 - (th.injected - inj0) + diss_sum) / (th.injected - inj0).max(e0),
     };
     let wall_s = t0.elapsed().as_secs_f64();
     let y_rel = y_err / y;

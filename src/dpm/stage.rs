@@ -286,7 +286,7 @@ pub fn run_stage(cfg: &DpmConfig, store: &Store, force: bool) -> Result<StageOut
             "cases": recs.len(), "converged": n_conv,
             "units": "reduced m = d = 1, theta = 1; mu in sqrt(m theta)/d^2; mu0 = (5/16) sqrt(1/pi) (no 1.016 factor)",
             "lees_edwards": "not implemented: mu_le_* columns are NaN",
-            "gk_plateau_rule": "first lag t1 >= max(mu0/(n g0), 1/omega) whose increment I(2 t1) - I(t1) is below its block standard error; mu = I(4 t1), capped at t_block/4 (blocks of max(40 tau, 2))",
+            "gk_plateau_rule": "first lag t1 >= max(mu0/(n g0), 1/omega) whose increment I(2 t1) - I(t1) is below its block standard error; mu = I(4 t1), capped at t_block/4 (blocks of max(30 tau, 2))",
         }),
     );
     w.timing("total_s", t0.elapsed().as_secs_f64());

@@ -35,7 +35,7 @@ fn sweep_writes_tables_reuses_and_resumes() {
     }
     assert!(conv.rows() >= 4);
     assert!(out.path.join("convergence.parquet").exists());
-    // Lees-Edwards is not implemented: NaN, never a silent number
+    // Lees-Edwards off in this config: NaN, never a silent number
     assert!(cases.f64s("mu_le_over_mu0").unwrap().iter().all(|x| x.is_nan()));
 
     // same config: reused, no work

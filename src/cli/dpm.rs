@@ -41,7 +41,7 @@ pub struct CaseArgs {
     pub max_time: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// What to measure: pressure, viscosity or both (comma separated).
+    /// What to measure: pressure, viscosity (Green-Kubo), lees-edwards (shear), comma separated.
     #[arg(long, default_value = "pressure,viscosity")]
     pub measure: String,
     /// Target maximum overlap / d (sets the stiffness).
@@ -86,20 +86,22 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-/// Parses `--measure pressure,viscosity`.
-pub fn parse_measure(s: &str) -> std::result::Result<(bool, bool), CalibError> {
-    let (mut p, mut v) = (false, false);
+/// Parses `--measure pressure,viscosity[,lees-edwards]`.
+pub fn parse_measure(s: &str) -> std::result::Result<(bool, bool, bool), CalibError> {
+    let (mut p, mut v, mut le) = (false, false, false);
+    let allowed = "pressure, viscosity, lees-edwards (comma separated)";
     for part in s.split(',').map(str::trim).filter(|x| !x.is_empty()) {
         match part {
             "pressure" => p = true,
             "viscosity" => v = true,
-            other => return Err(CalibError::invalid("measure", other, "pressure, viscosity (comma separated)")),
+            "lees-edwards" => le = true,
+            other => return Err(CalibError::invalid("measure", other, allowed)),
         }
     }
-    if !p && !v {
-        return Err(CalibError::invalid("measure", s, "pressure, viscosity (comma separated)"));
+    if !p && !v && !le {
+        return Err(CalibError::invalid("measure", s, allowed));
     }
-    Ok((p, v))
+    Ok((p, v, le))
 }
 
 pub fn dispatch(cmd: DpmCmd) -> Result<i32> {
@@ -111,7 +113,7 @@ pub fn dispatch(cmd: DpmCmd) -> Result<i32> {
 }
 
 fn case(a: CaseArgs) -> Result<i32> {
-    let (pressure, viscosity) = parse_measure(&a.measure)?;
+    let (pressure, viscosity, lees_edwards) = parse_measure(&a.measure)?;
     let spec = CaseSpec {
         phi: a.phi,
         e: a.e,
@@ -125,6 +127,7 @@ fn case(a: CaseArgs) -> Result<i32> {
         overlap: a.overlap,
         dt_frac: a.dt_frac,
         t_grow: a.t_grow,
+        lees_edwards,
         ..CaseSpec::default()
     };
     let r = run_case(&spec)?;

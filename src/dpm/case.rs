@@ -8,6 +8,7 @@
 use super::contact::{ContactLaw, design_speed, m_eff, stiffness_for_overlap};
 use super::gk::{GkBlock, gk_estimate};
 use super::init::{grown_state, rescale_to};
+use super::lees_edwards::shear_viscosity;
 use super::sim::{Sim, Thermostat};
 use super::stats::{MultiTau, block_average};
 use crate::closures::rdf::{carnahan_starling, carnahan_starling_dphi};
@@ -54,6 +55,10 @@ pub struct CaseSpec {
     pub t_grow: f64,
     /// Neighbour-list skin / d.
     pub skin: f64,
+    /// Also measure μ by Lees-Edwards shear at γ̇τ = 0.1 and 0.2
+    /// (τ = max(μ0/(n g0), 1/ω)), each for half the production time,
+    /// extrapolated to γ̇ → 0. Frictionless only.
+    pub lees_edwards: bool,
 }
 
 impl Default for CaseSpec {
@@ -75,6 +80,7 @@ impl Default for CaseSpec {
             min_blocks: 8,
             t_grow: 3.0,
             skin: 0.25,
+            lees_edwards: false,
         }
     }
 }
@@ -104,7 +110,10 @@ impl CaseSpec {
         if let Some(t) = self.time {
             check_range("time", t, Range::open(0.0, 1e6))?;
         }
-        if !self.pressure && !self.viscosity {
+        if self.lees_edwards && self.friction > 0.0 {
+            return Err(CalibError::invalid("friction", self.friction, "0 with the Lees-Edwards measurement"));
+        }
+        if !self.pressure && !self.viscosity && !self.lees_edwards {
             return Err(CalibError::invalid("measure", "(none)", "pressure, viscosity or both"));
         }
         if self.min_blocks < 2 || self.min_blocks > 1000 {
@@ -144,6 +153,11 @@ pub struct CaseResult {
     pub mu_over_mu0: f64,
     pub mu_over_mu0_err: f64,
     pub mu_enskog_over_mu0: f64,
+    /// Lees-Edwards μ/μ0 extrapolated to γ̇ → 0 (NaN if not measured).
+    pub mu_le_over_mu0: f64,
+    pub mu_le_over_mu0_err: f64,
+    /// (γ̇, μ/μ0, err) at the two shear rates.
+    pub le_rates: Vec<(f64, f64, f64)>,
     pub plateau_t: f64,
     pub collision_rate: f64,
     pub collision_rate_theory: f64,
@@ -182,6 +196,8 @@ impl CaseResult {
             "mu": f(self.mu), "mu_err": f(self.mu_err), "mu_kin": f(self.mu_kin),
             "mu_over_mu0": f(self.mu_over_mu0), "mu_over_mu0_err": f(self.mu_over_mu0_err),
             "mu_enskog_over_mu0": f(self.mu_enskog_over_mu0), "gk_plateau_t": f(self.plateau_t),
+            "mu_le_over_mu0": f(self.mu_le_over_mu0), "mu_le_over_mu0_err": f(self.mu_le_over_mu0_err),
+            "le_rates": self.le_rates.iter().map(|r| json!([r.0, f(r.1), f(r.2)])).collect::<Vec<_>>(),
             "collision_rate": f(self.collision_rate), "collision_rate_theory": f(self.collision_rate_theory),
             "dissipation_rate": f(self.dissipation_rate), "dissipation_theory": f(self.dissipation_theory),
             "max_overlap_over_d": f(self.max_overlap_over_d), "energy_drift": f(self.energy_drift),
@@ -375,6 +391,24 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let production_time = prod_steps as f64 * dt;
     total_steps += prod_steps;
 
+    let mut le_rates = Vec::new();
+    let (mut mu_le, mut mu_le_err) = (f64::NAN, f64::NAN);
+    if spec.lees_edwards {
+        let th = sim.theta();
+        let t_le = (0.5 * production_time).max(20.0 * tau_eta);
+        let t_relax = 5.0 * tau_eta;
+        for rate in [0.1 / tau_eta, 0.2 / tau_eta] {
+            let (m, e, mo) = shear_viscosity(&sim, rate, t_relax, t_le)?;
+            acc.max_overlap = acc.max_overlap.max(mo);
+            total_steps += ((t_le + t_relax) / dt).ceil() as u64;
+            le_rates.push((rate, m / th.sqrt() / MU0, e / th.sqrt() / MU0));
+        }
+        let (m1, e1) = (le_rates[0].1, le_rates[0].2);
+        let (m2, e2) = (le_rates[1].1, le_rates[1].2);
+        mu_le = (4.0 * m1 - m2) / 3.0;
+        mu_le_err = (16.0 * e1 * e1 + e2 * e2).sqrt() / 3.0;
+    }
+
     let (y, y_err) = y_estimate(&acc);
     let th_mean = acc.th.iter().sum::<f64>() / acc.th.len() as f64;
     let y_coll = acc.w.iter().sum::<f64>() / acc.w.len() as f64 / theta;
@@ -429,6 +463,9 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
         mu_over_mu0: mu / MU0,
         mu_over_mu0_err: mu_err / MU0,
         mu_enskog_over_mu0: enskog_viscosity(phi, ENSKOG_C),
+        mu_le_over_mu0: mu_le,
+        mu_le_over_mu0_err: mu_le_err,
+        le_rates,
         plateau_t,
         collision_rate: 2.0 * acc.contact_time / (t_c * nf * production_time),
         collision_rate_theory: collision_rate_kt(phi, th_mean),

@@ -5,6 +5,7 @@ pub mod case;
 pub mod contact;
 pub mod gk;
 pub mod init;
+pub mod lees_edwards;
 pub mod neighbor;
 pub mod sim;
 pub mod stage;

@@ -3,8 +3,8 @@
 //!
 //! Tables (the fit stage reads these names):
 //! - `cases`: phi, e, friction, n, theta, y, y_err, y_kin, y_coll, mu, mu_err,
-//!   mu_over_mu0, mu_over_mu0_err, mu_le_over_mu0, mu_le_over_mu0_err (NaN:
-//!   Lees-Edwards not implemented), collision_rate, dissipation_rate,
+//!   mu_over_mu0, mu_over_mu0_err, mu_le_over_mu0, mu_le_over_mu0_err (NaN
+//!   when `lees_edwards` is off or μ_t > 0), collision_rate, dissipation_rate,
 //!   dissipation_theory, max_overlap_over_d, energy_drift, production_time,
 //!   steps, wall_s, particle_steps_per_s, converged (+ y_cs, mu_enskog_over_mu0,
 //!   collision_rate_theory, mu_kin).
@@ -55,6 +55,9 @@ pub struct DpmConfig {
     pub t_grow: f64,
     #[serde(default = "d_min_blocks")]
     pub min_blocks: usize,
+    /// Also measure μ by Lees-Edwards shear (frictionless cases only).
+    #[serde(default)]
+    pub lees_edwards: bool,
     /// Cases run concurrently (each case is single-threaded below 4096 particles).
     #[serde(default = "d_parallel_cases")]
     pub parallel_cases: bool,
@@ -135,6 +138,7 @@ impl DpmConfig {
                         max_time: self.max_time,
                         min_blocks: self.min_blocks,
                         t_grow: self.t_grow,
+                        lees_edwards: self.lees_edwards && friction == 0.0,
                         ..CaseSpec::default()
                     };
                     spec.validate()?;
@@ -222,8 +226,8 @@ pub fn run_stage(cfg: &DpmConfig, store: &Store, force: bool) -> Result<StageOut
         .with("mu_err", f("mu_err"))
         .with("mu_over_mu0", f("mu_over_mu0"))
         .with("mu_over_mu0_err", f("mu_over_mu0_err"))
-        .with("mu_le_over_mu0", Col::F64(vec![f64::NAN; recs.len()]))
-        .with("mu_le_over_mu0_err", Col::F64(vec![f64::NAN; recs.len()]))
+        .with("mu_le_over_mu0", f("mu_le_over_mu0"))
+        .with("mu_le_over_mu0_err", f("mu_le_over_mu0_err"))
         .with("collision_rate", f("collision_rate"))
         .with("dissipation_rate", f("dissipation_rate"))
         .with("dissipation_theory", f("dissipation_theory"))
@@ -285,7 +289,7 @@ pub fn run_stage(cfg: &DpmConfig, store: &Store, force: bool) -> Result<StageOut
         json!({
             "cases": recs.len(), "converged": n_conv,
             "units": "reduced m = d = 1, theta = 1; mu in sqrt(m theta)/d^2; mu0 = (5/16) sqrt(1/pi) (no 1.016 factor)",
-            "lees_edwards": "not implemented: mu_le_* columns are NaN",
+            "lees_edwards": if cfg.lees_edwards { "mu_le = -<P_xy>/rate at rate*tau = 0.1, 0.2, extrapolated in rate^2 to 0 (frictionless cases)" } else { "off: mu_le_* columns are NaN" },
             "gk_plateau_rule": "first lag t1 >= max(mu0/(n g0), 1/omega) whose increment I(2 t1) - I(t1) is below its block standard error; mu = I(4 t1), capped at t_block/4 (blocks of max(30 tau, 2))",
         }),
     );

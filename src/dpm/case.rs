@@ -254,7 +254,11 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let t_est = spec.time.unwrap_or((4.0 * spec.min_blocks as f64 * t_block).min(spec.max_time)) + spec.t_grow + 10.0 / omega;
     let meff = m_eff(1.0);
     let n_coll = nf * omega * t_est / 2.0;
-    let k = stiffness_for_overlap(spec.overlap, design_speed(theta, n_coll), 1.0, meff);
+    // with Lees-Edwards the shear adds up to γ̇_max d = 0.2 d/τ to the
+    // normal approach speed
+    let v_shear = if spec.lees_edwards { 0.2 / tau_eta } else { 0.0 };
+    let v_design = (design_speed(theta, n_coll).powi(2) + v_shear * v_shear).sqrt();
+    let k = stiffness_for_overlap(spec.overlap, v_design, 1.0, meff);
     let law = ContactLaw::new(1.0, 1.0, k, spec.e, spec.friction)?;
     let t_c = law.t_c();
     let dt = spec.dt_frac.unwrap_or(if spec.e >= 1.0 { 1.0 / 140.0 } else { 0.02 }) * t_c;

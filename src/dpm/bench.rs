@@ -81,11 +81,14 @@ pub fn run_bench(spec: &BenchSpec) -> Result<Value> {
     }
     let base = lattice_state(spec.n, spec.phi, 1)?;
     let mut sim = base.clone();
-    // warm-up: collisions start, lists are rebuilt
-    sim.parallel = false;
-    for _ in 0..spec.steps.min(200) {
+    // warm-up: 0.2 time units (about two collisions per particle at φ = 0.3),
+    // so that the timed steps see the collisional steady state
+    sim.parallel = true;
+    let warm = (0.2 / sim.dt).ceil() as u64;
+    for _ in 0..warm {
         sim.step();
     }
+    sim.parallel = false;
     let serial = timed(&mut sim.clone(), spec.steps);
     let rate = |threads: usize| -> Result<f64> {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -114,6 +117,8 @@ pub fn run_bench(spec: &BenchSpec) -> Result<Value> {
         "particle_steps_per_s_2_threads": r2,
         "per_core": r_pool / threads as f64,
         "neighbours_per_particle": sim.list.idx.len() as f64 / sim.n() as f64,
+        "contacts_per_particle": sim.sums.contacts as f64 / sim.n() as f64,
+        "warmup_steps": warm,
         "note": "full velocity-Verlet step incl. list rebuilds and kinetic stress; elastic, frictionless, dt = t_c/50",
     }))
 }

@@ -73,10 +73,15 @@ impl NeighborList {
             return true;
         }
         let lim = 0.25 * margin * margin;
-        x.iter().zip(&self.x_ref).any(|(a, b)| {
+        let moved = |(a, b): (&[f64; 3], &[f64; 3])| {
             let d = pbox.delta(*b, *a);
             d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > lim
-        })
+        };
+        if x.len() >= super::sim::PAR_MIN {
+            x.par_iter().zip(self.x_ref.par_iter()).with_min_len(CHUNK).any(moved)
+        } else {
+            x.iter().zip(&self.x_ref).any(moved)
+        }
     }
 
     /// Rebuilds the lists for contact diameter `d` (cells of edge ≥ d + skin;

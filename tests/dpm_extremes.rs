@@ -50,3 +50,17 @@ fn one_particle_is_bad_input() {
     let err = run_case(&short(0.64, 1.0, 100)).unwrap_err();
     assert!(err.to_string().starts_with("invalid phi = 0.64"), "{err}");
 }
+
+#[test]
+fn frictional_case_runs_and_dissipates_more_than_normal_theory() {
+    // μ_t = 0.3 at e = 0.9: rotation and tangential friction on; friction adds
+    // dissipation that seed 000 eq. 27 (normal restitution only) does not have
+    let r = run_case(&CaseSpec { friction: 0.3, time: Some(2.0), ..short(0.3, 0.9, 108) }).unwrap();
+    println!("friction: y {} diss {} (KT normal-only {}), theta {}", r.y, r.dissipation_rate, r.dissipation_theory, r.theta);
+    assert!(r.y.is_finite() && r.y > 1.0);
+    assert!(r.dissipation_rate > 1.5 * r.dissipation_theory);
+    assert!((r.theta - 1.0).abs() < 0.05);
+    // Lees-Edwards is frictionless only: a clear bad-input error
+    let err = run_case(&CaseSpec { friction: 0.3, lees_edwards: true, ..short(0.3, 0.9, 108) }).unwrap_err();
+    assert!(err.to_string().starts_with("invalid friction = 0.3"), "{err}");
+}

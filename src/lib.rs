@@ -7,3 +7,4 @@ pub mod artifacts;
 pub mod closures;
 pub mod core;
 pub mod fit;
+pub mod report;

@@ -1,0 +1,2 @@
+//! The report: plots and tables of every stage's artifacts in `reports/`.
+pub mod plot;

@@ -4,6 +4,7 @@
 //! discrete-particle solids stresses, and a two-fluid bed that consumes the
 //! fitted closures. Dependency direction: `core` <- `closures` <- stages.
 pub mod artifacts;
+pub mod calibrate;
 pub mod closures;
 pub mod core;
 pub mod fit;

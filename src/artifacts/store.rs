@@ -83,6 +83,15 @@ impl Store {
         }
     }
 
+    /// Points `data/<stage>/LATEST` at a complete artifact (e.g. one that a
+    /// pipeline reused), atomically.
+    pub fn set_latest(&self, stage: &str, id: &str) -> Result<()> {
+        if !self.exists(stage, id) {
+            return Err(CalibError::Other(format!("{stage} artifact {id} is not complete")));
+        }
+        atomic_write(&self.root.join(stage).join("LATEST"), format!("{id}\n").as_bytes())
+    }
+
     /// An input reference for a complete artifact.
     pub fn input_ref(&self, stage: &str, id: &str) -> Result<InputRef> {
         let p = self.path(stage, id).join("manifest.json");

@@ -1,5 +1,6 @@
 //! clap definitions and dispatch. Stage code never sees these types.
 pub mod closures;
+pub mod pipeline;
 
 use clap::{Parser, Subcommand};
 
@@ -16,6 +17,12 @@ pub enum Command {
     /// Built-in and fitted closure laws: list, evaluate, export.
     #[command(subcommand)]
     Closures(closures::ClosuresCmd),
+    /// Fit closures to the LBM and DPM artifacts -> closures.json.
+    Fit(pipeline::FitArgs),
+    /// Write reports/ from the newest artifacts.
+    Report(pipeline::ReportArgs),
+    /// Every stage in order with one preset (quick, standard, full).
+    Calibrate(pipeline::CalibrateArgs),
 }
 
 /// Prints exactly one JSON object on stdout.
@@ -45,6 +52,9 @@ pub fn main_entry() -> i32 {
     };
     let res: anyhow::Result<i32> = match cli.cmd {
         Command::Closures(c) => closures::dispatch(c),
+        Command::Fit(a) => pipeline::fit(a),
+        Command::Report(a) => pipeline::report(a),
+        Command::Calibrate(a) => pipeline::calibrate(a),
     };
     match res {
         Ok(code) => code,

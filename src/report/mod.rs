@@ -1,2 +1,4 @@
 //! The report: plots and tables of every stage's artifacts in `reports/`.
 pub mod plot;
+pub mod html;
+pub mod build;

@@ -93,7 +93,10 @@ fn fmt_tick(v: f64, log: bool) -> String {
                 _ => format!("1e{e}"),
             };
         }
-        return format!("{p:.3}");
+        // two significant figures between the powers of ten
+        let mag = 10f64.powf(p.log10().floor() - 1.0);
+        let r = (p / mag).round() * mag;
+        return if r >= 10.0 { format!("{r:.0}") } else { format!("{r:.1}") };
     }
     if v == 0.0 {
         "0".into()
@@ -150,7 +153,9 @@ impl Chart {
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|e| e.to_string())?;
-        for s in &self.series {
+        // lines first, points on top
+        let order = self.series.iter().filter(|s| s.style != Style::Points).chain(self.series.iter().filter(|s| s.style == Style::Points));
+        for s in order {
             let pts: Vec<(f64, f64, f64, f64)> = s
                 .data
                 .iter()
@@ -171,17 +176,20 @@ impl Chart {
                         chart.draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))
                     }
                     .map_err(|e| e.to_string())?;
-                    anno.label(&s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    if !s.name.is_empty() {
+                        anno.label(&s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    }
                 }
                 Style::Points => {
                     chart
                         .draw_series(pts.iter().filter(|p| p.3 > p.2).map(|p| PathElement::new(vec![(p.0, p.2), (p.0, p.3)], color.stroke_width(1))))
                         .map_err(|e| e.to_string())?;
-                    chart
+                    let anno = chart
                         .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, color.filled())))
-                        .map_err(|e| e.to_string())?
-                        .label(&s.name)
-                        .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+                        .map_err(|e| e.to_string())?;
+                    if !s.name.is_empty() {
+                        anno.label(&s.name).legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+                    }
                 }
             }
         }
@@ -236,6 +244,8 @@ mod tests {
         assert_eq!(&png[1..4], b"PNG");
         assert_eq!(fmt_tick(2.0, true), "100");
         assert_eq!(fmt_tick(-5.0, true), "1e-5");
+        assert_eq!(fmt_tick(0.5, true), "3.2");
+        assert_eq!(fmt_tick(1.5, true), "32");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -111,3 +111,35 @@ pub fn run(opts: &Options, report: &dyn Fn(&Store, &Path) -> Result<()>) -> Resu
     steps.push(StepReport { stage: "report".into(), outcome: None, wall_s: t1.elapsed().as_secs_f64(), note: format!("{}", opts.reports.display()) });
     Ok(steps)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stage_config_prefers_the_file_and_refuses_unknown_presets() {
+        let dir = std::env::temp_dir().join(format!("calib-stages-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (v, origin) = stage_config(&dir, "fit", "quick").unwrap();
+        assert!(origin.starts_with("embedded"));
+        assert_eq!(v["lbm"], "latest");
+        std::fs::write(dir.join("fit.quick.json"), r#"{"lbm": "lbm-000000000000", "dpm": "none"}"#).unwrap();
+        let (v, origin) = stage_config(&dir, "fit", "quick").unwrap();
+        assert!(origin.ends_with("fit.quick.json"));
+        assert_eq!(v["lbm"], "lbm-000000000000");
+        let err = stage_config(&dir, "fit", "huge").unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn reference_closures_load_and_are_byte_stable() {
+        let dir = std::env::temp_dir().join(format!("calib-ref-{}", std::process::id()));
+        let a = std::fs::read(export_reference(&dir).unwrap()).unwrap();
+        let p = export_reference(&dir).unwrap();
+        assert_eq!(a, std::fs::read(&p).unwrap());
+        let cs = crate::closures::file::ClosureSet::load(&p).unwrap();
+        cs.require(&["drag", "solids_pressure", "solids_viscosity", "radial_distribution"]).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

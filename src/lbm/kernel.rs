@@ -1,0 +1,151 @@
+//! The fast fused pull stream-collide kernel: two grids, structure of arrays
+//! (population q of node i at q*n + i), rayon over z slabs, only fluid row
+//! segments swept, no branch on node type inside a segment. Solid links are
+//! handled before the sweep by writing the value each fluid node must pull
+//! into the solid neighbour's slot ("ghost fill", see `boundary.rs` logic in
+//! `Solver::fill_ghosts`), so the sweep itself is uniform.
+//!
+//! Collision (per node, Guo forcing, TRT with pairs (q, q+9)):
+//!   rho = sum f, j = sum c f + g/2, u = j/rho;
+//!   e+_q = w rho (1 + 9/2 (c.u)^2 - 3/2 u^2), e-_q = 3 w rho c.u;
+//!   S+_q = w (9 (c.u)(c.g) - 3 u.g), S-_q = 3 w c.g;
+//!   f*_q = f_q - w+ (f+ - e+) - w- (f- - e-) + (1 - w+/2) S+ + (1 - w-/2) S-.
+//! The linear (Stokes) variant drops every term quadratic in u (and u in S+),
+//! with e+ = w rho, e- = 3 w c.j (incompressible, rho0 = 1), so Re = 0 exactly.
+//! Stored populations are post-collision; the physical velocity of a node is
+//! u = (sum c f* - g/2)/rho.
+use super::geometry::Geometry;
+use super::lattice::{C, Q, W};
+use rayon::prelude::*;
+
+/// Relaxation rates, body force and equilibrium choice of one sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KernelParams {
+    /// omega+ = 1/tau (viscosity)
+    pub op: f64,
+    /// omega- (TRT; equals op for BGK)
+    pub om: f64,
+    /// body force per unit volume on fluid nodes
+    pub g: [f64; 3],
+    /// Stokes (linear) equilibrium and forcing
+    pub linear: bool,
+}
+
+#[derive(Clone, Copy)]
+struct SyncPtr(*mut f64);
+unsafe impl Sync for SyncPtr {}
+unsafe impl Send for SyncPtr {}
+
+/// Collides one node in place (fin -> post-collision values).
+#[inline(always)]
+pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
+    let mut rho = f[0];
+    let mut d = [0.0; 10];
+    let mut s = [0.0; 10];
+    for q in 1..10 {
+        d[q] = f[q] - f[q + 9];
+        s[q] = f[q] + f[q + 9];
+        rho += s[q];
+    }
+    let g = p.g;
+    let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
+    let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
+    let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    let op = p.op;
+    let om = p.om;
+    let fp = 1.0 - 0.5 * op;
+    let fm = 1.0 - 0.5 * om;
+    if p.linear {
+        // e+ = w rho, e- = 3 w c.j, S+ = 0, S- = 3 w c.g
+        f[0] -= op * (f[0] - W[0] * rho);
+        for q in 1..10 {
+            let c = C[q];
+            let cj = c[0] as f64 * jx + c[1] as f64 * jy + c[2] as f64 * jz;
+            let cg = c[0] as f64 * g[0] + c[1] as f64 * g[1] + c[2] as f64 * g[2];
+            let w = W[q];
+            let a = -op * (0.5 * s[q] - w * rho);
+            let b = -om * (0.5 * d[q] - 3.0 * w * cj) + fm * 3.0 * w * cg;
+            f[q] += a + b;
+            f[q + 9] += a - b;
+        }
+    } else {
+        let inv = 1.0 / rho;
+        let ux = jx * inv;
+        let uy = jy * inv;
+        let uz = jz * inv;
+        let u2 = ux * ux + uy * uy + uz * uz;
+        let ug = ux * g[0] + uy * g[1] + uz * g[2];
+        f[0] -= op * (f[0] - W[0] * rho * (1.0 - 1.5 * u2)) + fp * 3.0 * W[0] * ug;
+        for q in 1..10 {
+            let c = C[q];
+            let cu = c[0] as f64 * ux + c[1] as f64 * uy + c[2] as f64 * uz;
+            let cg = c[0] as f64 * g[0] + c[1] as f64 * g[1] + c[2] as f64 * g[2];
+            let w = W[q];
+            let ep = w * rho * (1.0 + 4.5 * cu * cu - 1.5 * u2);
+            let em = 3.0 * w * rho * cu;
+            let a = -op * (0.5 * s[q] - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug);
+            let b = -om * (0.5 * d[q] - em) + fm * 3.0 * w * cg;
+            f[q] += a + b;
+            f[q + 9] += a - b;
+        }
+    }
+}
+
+/// One fused pull stream-collide sweep src -> dst over the fluid segments.
+/// `src` must hold the ghost values in the solid slots (Solver::fill_ghosts).
+pub fn stream_collide(geom: &Geometry, src: &[f64], dst: &mut [f64], p: &KernelParams) {
+    let n = geom.cells();
+    assert_eq!(src.len(), Q * n);
+    assert_eq!(dst.len(), Q * n);
+    let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
+    let dp = SyncPtr(dst.as_mut_ptr());
+    (0..nz).into_par_iter().for_each(|z| {
+        let dp = dp;
+        let segs = &geom.segments[geom.slab_start[z]..geom.slab_start[z + 1]];
+        let mut off = [0isize; Q];
+        for seg in segs {
+            let y = seg.y as usize;
+            for q in 0..Q {
+                let ys = (y as isize - C[q][1] as isize).rem_euclid(ny as isize) as usize;
+                let zs = (z as isize - C[q][2] as isize).rem_euclid(nz as isize) as usize;
+                off[q] = (q * n + nx * (ys + ny * zs)) as isize - C[q][0] as isize;
+            }
+            let row = nx * (y + ny * z);
+            let (x0, x1) = (seg.x0 as usize, seg.x1 as usize);
+            let mut f = [0.0f64; Q];
+            let edge = |x: usize, f: &mut [f64; Q]| {
+                for q in 0..Q {
+                    let xs = (x as isize - C[q][0] as isize).rem_euclid(nx as isize);
+                    let i = (off[q] + C[q][0] as isize + xs) as usize;
+                    f[q] = src[i];
+                }
+                collide(f, p);
+                for q in 0..Q {
+                    // SAFETY: each fluid node is written by exactly one slab task
+                    unsafe { *dp.0.add(q * n + row + x) = f[q] };
+                }
+            };
+            let start = if x0 == 0 {
+                edge(0, &mut f);
+                1
+            } else {
+                x0
+            };
+            let end = if x1 == nx { nx - 1 } else { x1 };
+            for x in start..end {
+                for q in 0..Q {
+                    // SAFETY: 1 <= x <= nx - 2 here, so off[q] + x lies in row ys, zs of plane q
+                    f[q] = unsafe { *src.get_unchecked((off[q] + x as isize) as usize) };
+                }
+                collide(&mut f, p);
+                for q in 0..Q {
+                    // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
+                    unsafe { *dp.0.add(q * n + row + x) = f[q] };
+                }
+            }
+            if x1 == nx && nx > 1 {
+                edge(nx - 1, &mut f);
+            }
+        }
+    });
+}

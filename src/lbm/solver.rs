@@ -1,0 +1,243 @@
+//! The lattice Boltzmann stepper: geometry, two population grids, and the
+//! ghost fill that implements the solid boundaries from the precomputed link
+//! list before each fused sweep (kernel.rs).
+//!
+//! Boundaries, for a link from fluid node x along c_k into the solid, wall at
+//! fraction q of the link, post-collision values f*:
+//! - half-way bounce-back: f_kbar(x, t+1) = f*_k(x);
+//! - Bouzidi, Firdaouss & Lallemand (2001) linear interpolation:
+//!   q < 1/2: f_kbar(x, t+1) = 2q f*_k(x) + (1 - 2q) f*_k(x - c_k),
+//!   q >= 1/2: f_kbar(x, t+1) = f*_k(x)/(2q) + (2q - 1)/(2q) f*_kbar(x);
+//!   if x - c_k is solid (narrow gap) the q >= 1/2 form is used for q >= 1/2
+//!   and half-way bounce-back for q < 1/2.
+//! Momentum exchange (Ladd 1994) on the sphere: sum over links of
+//! c_k (f*_k(x) + f_kbar(x, t+1)).
+use super::geometry::Geometry;
+use super::kernel::{KernelParams, stream_collide};
+use super::lattice::{C, Q, W, opp, trt_rates};
+use rayon::prelude::*;
+
+/// Collision operator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collision {
+    Trt,
+    Bgk,
+}
+
+/// Solid boundary scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Boundary {
+    Bounceback,
+    Bouzidi,
+}
+
+impl Collision {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Collision::Trt => "trt",
+            Collision::Bgk => "bgk",
+        }
+    }
+}
+
+impl Boundary {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Boundary::Bounceback => "bounceback",
+            Boundary::Bouzidi => "bouzidi",
+        }
+    }
+}
+
+/// Numerical parameters of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverParams {
+    /// relaxation time tau = 1/omega+ (nu = (tau - 1/2)/3)
+    pub tau: f64,
+    /// TRT magic parameter Lambda
+    pub magic: f64,
+    pub collision: Collision,
+    pub boundary: Boundary,
+    /// Stokes (linear) equilibrium: Re = 0 exactly
+    pub linear: bool,
+}
+
+/// Macroscopic sums over the fluid nodes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moments {
+    /// sum over fluid nodes of the velocity u
+    pub u_sum: [f64; 3],
+    /// mean density of the fluid nodes
+    pub rho_mean: f64,
+    /// largest |u| of any fluid node
+    pub u_max: f64,
+    /// whether every population summed was finite
+    pub finite: bool,
+}
+
+/// The stepper.
+pub struct Solver {
+    pub geom: Geometry,
+    pub params: SolverParams,
+    /// body force per unit volume on fluid nodes
+    pub g: [f64; 3],
+    pub f: Vec<f64>,
+    f2: Vec<f64>,
+    pub steps: u64,
+}
+
+impl Solver {
+    /// A solver with the fluid at rest (populations initialised so that the
+    /// Guo-shifted velocity is zero: post-collision momentum g/2).
+    pub fn new(geom: Geometry, params: SolverParams, g: [f64; 3]) -> Solver {
+        let n = geom.cells();
+        let mut f = vec![0.0; Q * n];
+        for q in 0..Q {
+            let cg = C[q][0] as f64 * g[0] + C[q][1] as f64 * g[1] + C[q][2] as f64 * g[2];
+            let v = W[q] * (1.0 + 1.5 * cg);
+            f[q * n..(q + 1) * n].iter_mut().for_each(|x| *x = v);
+        }
+        let f2 = f.clone();
+        Solver { geom, params, g, f, f2, steps: 0 }
+    }
+
+    /// Kernel parameters of the current state.
+    pub fn kernel_params(&self) -> KernelParams {
+        let (op, om) = match self.params.collision {
+            Collision::Trt => trt_rates(self.params.tau, self.params.magic),
+            Collision::Bgk => (1.0 / self.params.tau, 1.0 / self.params.tau),
+        };
+        KernelParams { op, om, g: self.g, linear: self.params.linear }
+    }
+
+    /// Writes the boundary values into the solid slots of `f`; returns the
+    /// momentum-exchange force on each sphere if `measure`.
+    pub fn fill_ghosts(&mut self, measure: bool) -> Vec<[f64; 3]> {
+        let n = self.geom.cells();
+        let mut force = if measure { vec![[0.0; 3]; self.geom.spheres.len()] } else { Vec::new() };
+        let f = &mut self.f;
+        let bouzidi = self.params.boundary == Boundary::Bouzidi;
+        for l in &self.geom.links {
+            let k = l.k as usize;
+            let kb = opp(k);
+            let x = l.cell as usize;
+            let fk = f[k * n + x];
+            let v = if !bouzidi {
+                fk
+            } else if l.qw < 0.5 {
+                if l.back != u32::MAX {
+                    2.0 * l.qw * fk + (1.0 - 2.0 * l.qw) * f[k * n + l.back as usize]
+                } else {
+                    fk
+                }
+            } else {
+                let inv = 0.5 / l.qw;
+                inv * fk + (1.0 - inv) * f[kb * n + x]
+            };
+            f[kb * n + l.ghost as usize] = v;
+            if measure && l.sphere != u32::MAX {
+                let s = &mut force[l.sphere as usize];
+                let m = fk + v;
+                for a in 0..3 {
+                    s[a] += C[k][a] as f64 * m;
+                }
+            }
+        }
+        force
+    }
+
+    /// One time step (boundary fill, then fused stream-collide).
+    pub fn step(&mut self) {
+        self.fill_ghosts(false);
+        self.sweep();
+    }
+
+    /// One time step that also returns the momentum-exchange force per sphere.
+    pub fn step_measure(&mut self) -> Vec<[f64; 3]> {
+        let fm = self.fill_ghosts(true);
+        self.sweep();
+        fm
+    }
+
+    fn sweep(&mut self) {
+        let p = self.kernel_params();
+        stream_collide(&self.geom, &self.f, &mut self.f2, &p);
+        std::mem::swap(&mut self.f, &mut self.f2);
+        self.steps += 1;
+    }
+
+    /// Sums over fluid nodes of the physical velocity u = (sum c f* - g/2)/rho
+    /// (rho0 = 1 in the linear mode) and the mean density.
+    pub fn moments(&self) -> Moments {
+        let g = &self.geom;
+        let n = g.cells();
+        let f = &self.f;
+        let lin = self.params.linear;
+        let gg = self.g;
+        let parts: Vec<([f64; 3], f64, f64, bool)> = (0..g.nz)
+            .into_par_iter()
+            .map(|z| {
+                let mut us = [0.0; 3];
+                let mut rs = 0.0;
+                let mut um: f64 = 0.0;
+                let mut fin = true;
+                for seg in &g.segments[g.slab_start[z]..g.slab_start[z + 1]] {
+                    for x in seg.x0 as usize..seg.x1 as usize {
+                        let i = g.idx(x, seg.y as usize, z);
+                        let mut rho = 0.0;
+                        let mut j = [0.0; 3];
+                        for q in 0..Q {
+                            let v = f[q * n + i];
+                            rho += v;
+                            for a in 0..3 {
+                                j[a] += C[q][a] as f64 * v;
+                            }
+                        }
+                        let inv = if lin { 1.0 } else { 1.0 / rho };
+                        let mut u2 = 0.0;
+                        for a in 0..3 {
+                            let u = (j[a] - 0.5 * gg[a]) * inv;
+                            us[a] += u;
+                            u2 += u * u;
+                        }
+                        if !rho.is_finite() || !u2.is_finite() {
+                            fin = false;
+                        }
+                        rs += rho;
+                        um = um.max(u2.sqrt());
+                    }
+                }
+                (us, rs, um, fin)
+            })
+            .collect();
+        let mut m = Moments { u_sum: [0.0; 3], rho_mean: 0.0, u_max: 0.0, finite: true };
+        for (us, rs, um, fin) in parts {
+            for a in 0..3 {
+                m.u_sum[a] += us[a];
+            }
+            m.rho_mean += rs;
+            m.u_max = m.u_max.max(um);
+            m.finite &= fin;
+        }
+        m.rho_mean /= g.n_fluid.max(1) as f64;
+        m
+    }
+
+    /// Velocity profile helper: u of node i (physical, Guo-shifted).
+    pub fn velocity(&self, i: usize) -> [f64; 3] {
+        let n = self.geom.cells();
+        let mut rho = 0.0;
+        let mut j = [0.0; 3];
+        for q in 0..Q {
+            let v = self.f[q * n + i];
+            rho += v;
+            for a in 0..3 {
+                j[a] += C[q][a] as f64 * v;
+            }
+        }
+        let inv = if self.params.linear { 1.0 } else { 1.0 / rho };
+        [(j[0] - 0.5 * self.g[0]) * inv, (j[1] - 0.5 * self.g[1]) * inv, (j[2] - 0.5 * self.g[2]) * inv]
+    }
+}

@@ -1,6 +1,8 @@
 //! clap definitions and dispatch. Stage code never sees these types.
 use clap::{Parser, Subcommand};
 
+pub mod lbm;
+
 /// calib: drag, solids-pressure and solids-viscosity closures from first principles.
 #[derive(Parser, Debug)]
 #[command(name = "calib", version, about, long_about = None)]
@@ -11,6 +13,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Lattice Boltzmann drag on fixed sphere arrays
+    #[command(subcommand)]
+    Lbm(lbm::LbmCmd),
 }
 
 /// Prints exactly one JSON object on stdout.
@@ -38,7 +43,9 @@ pub fn main_entry() -> i32 {
             return code;
         }
     };
-    let res: anyhow::Result<i32> = match cli.cmd {};
+    let res: anyhow::Result<i32> = match cli.cmd {
+        Command::Lbm(c) => lbm::dispatch(c),
+    };
     match res {
         Ok(code) => code,
         Err(e) => report_error(&e),

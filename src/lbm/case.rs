@@ -1,1 +1,480 @@
-//! stub
+//! One drag case: geometry from the lattice type, phi and d; run to a steady
+//! state with the body force adapted to hold the target superficial Re;
+//! drag in the F and K normalisations of conventions.md ("From a lattice
+//! Boltzmann run"):
+//!   F = g V_fluid / (N_eq 3 pi mu <d> U_s),  K = F V / V_fluid = F / eps,
+//!   U_s = sum_fluid u / V,  Re = <d> U_s / nu,  mu = rho_mean nu,
+//! V_fluid = number of fluid nodes, <d> the Sauter mean diameter and
+//! N_eq = sum d_i^3 / <d>^3 (= N for monodisperse arrays).
+use super::geometry::{Geometry, Sphere};
+use super::lattice::viscosity;
+use super::packing::random_packing;
+use super::solver::{Boundary, Collision, Solver, SolverParams};
+use crate::closures::drag;
+use crate::core::{CalibError, Range, Result, check_range};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Array type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Lattice {
+    Sc,
+    Bcc,
+    Fcc,
+    Random,
+}
+
+impl Lattice {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Lattice::Sc => "sc",
+            Lattice::Bcc => "bcc",
+            Lattice::Fcc => "fcc",
+            Lattice::Random => "random",
+        }
+    }
+
+    /// Touching (close-packing) limit of phi; for random arrays the limit this
+    /// packing generator supports.
+    pub fn phi_max(&self) -> f64 {
+        match self {
+            Lattice::Sc => PI / 6.0,
+            Lattice::Bcc => PI * 3f64.sqrt() / 8.0,
+            Lattice::Fcc => PI * 2f64.sqrt() / 6.0,
+            Lattice::Random => 0.55,
+        }
+    }
+
+    /// Unit-cell positions (fractions of the cell edge).
+    fn basis(&self) -> Vec<[f64; 3]> {
+        match self {
+            Lattice::Sc | Lattice::Random => vec![[0.0; 3]],
+            Lattice::Bcc => vec![[0.0; 3], [0.5; 3]],
+            Lattice::Fcc => vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]],
+        }
+    }
+}
+
+fn d_tau() -> Option<f64> {
+    None
+}
+fn d_magic() -> f64 {
+    3.0 / 16.0
+}
+fn d_seed() -> u64 {
+    1
+}
+fn d_tol() -> f64 {
+    1e-4
+}
+fn d_max_steps() -> u64 {
+    200_000
+}
+fn d_n_spheres() -> usize {
+    16
+}
+fn d_one() -> f64 {
+    1.0
+}
+fn d_half() -> f64 {
+    0.5
+}
+fn d_ulat() -> f64 {
+    0.04
+}
+fn d_re_tol() -> f64 {
+    0.005
+}
+fn d_trt() -> Collision {
+    Collision::Trt
+}
+fn d_bouzidi() -> Boundary {
+    Boundary::Bouzidi
+}
+
+/// One case (CLI flags of interfaces.md plus this stage's own).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseConfig {
+    pub lattice: Lattice,
+    pub phi: f64,
+    /// target (Sauter mean) sphere diameter in lattice units; the box edge is
+    /// rounded to an integer and d adjusted so that phi is exact
+    pub d: f64,
+    /// superficial Reynolds number; 0 = Stokes (linear equilibrium)
+    #[serde(default)]
+    pub re: f64,
+    /// relaxation time; default 1.0 at Re = 0, else chosen so that the mean
+    /// interstitial speed is `u_lattice` (capped at 1.0)
+    #[serde(default = "d_tau")]
+    pub tau: Option<f64>,
+    #[serde(default = "d_magic")]
+    pub magic: f64,
+    #[serde(default = "d_trt")]
+    pub collision: Collision,
+    #[serde(default = "d_bouzidi")]
+    pub boundary: Boundary,
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+    /// realisation index: the rng stream of a random array; for ordered
+    /// lattices > 0 selects a random sub-cell offset of the array
+    #[serde(default)]
+    pub realisation: u64,
+    /// convergence: estimated relative distance of F from its limit
+    #[serde(default = "d_tol")]
+    pub tol: f64,
+    #[serde(default = "d_max_steps")]
+    pub max_steps: u64,
+    /// spheres in a random array
+    #[serde(default = "d_n_spheres")]
+    pub n_spheres: usize,
+    /// d_large / d_small (1 = monodisperse)
+    #[serde(default = "d_one")]
+    pub size_ratio: f64,
+    /// solids volume fraction held by the large species (bidisperse)
+    #[serde(default = "d_half")]
+    pub large_fraction: f64,
+    /// mean interstitial lattice speed at finite Re (sets tau)
+    #[serde(default = "d_ulat")]
+    pub u_lattice: f64,
+    /// relative tolerance on the held Re
+    #[serde(default = "d_re_tol")]
+    pub re_tol: f64,
+}
+
+impl CaseConfig {
+    /// A case with defaults for everything but the essentials.
+    pub fn new(lattice: Lattice, phi: f64, d: f64, re: f64) -> CaseConfig {
+        CaseConfig {
+            lattice,
+            phi,
+            d,
+            re,
+            tau: None,
+            magic: d_magic(),
+            collision: Collision::Trt,
+            boundary: Boundary::Bouzidi,
+            seed: d_seed(),
+            realisation: 0,
+            tol: d_tol(),
+            max_steps: d_max_steps(),
+            n_spheres: d_n_spheres(),
+            size_ratio: 1.0,
+            large_fraction: 0.5,
+            u_lattice: d_ulat(),
+            re_tol: d_re_tol(),
+        }
+    }
+
+    /// Range checks (exit 2 on failure).
+    pub fn validate(&self) -> Result<()> {
+        let pm = self.lattice.phi_max();
+        let r = if self.lattice == Lattice::Random { Range::open_closed(0.0, pm) } else { Range::open(0.0, pm) };
+        check_range("phi", self.phi, r)?;
+        check_range("d", self.d, Range::closed(4.0, 128.0))?;
+        check_range("re", self.re, Range::closed(0.0, 1000.0))?;
+        if let Some(t) = self.tau {
+            check_range("tau", t, Range::open_closed(0.5, 10.0))?;
+        }
+        check_range("magic", self.magic, Range::open_closed(0.0, 10.0))?;
+        check_range("tol", self.tol, Range::open(0.0, 0.1))?;
+        if self.max_steps < 100 {
+            return Err(CalibError::invalid("max_steps", self.max_steps, "[100, inf)"));
+        }
+        if self.lattice == Lattice::Random && !(1..=1000).contains(&self.n_spheres) {
+            return Err(CalibError::invalid("n_spheres", self.n_spheres, "[1, 1000]"));
+        }
+        check_range("size_ratio", self.size_ratio, Range::closed(1.0, 4.0))?;
+        check_range("large_fraction", self.large_fraction, Range::open(0.0, 1.0))?;
+        check_range("u_lattice", self.u_lattice, Range::open_closed(0.0, 0.15))?;
+        check_range("re_tol", self.re_tol, Range::open(0.0, 0.2))?;
+        if self.size_ratio > 1.0 && self.lattice != Lattice::Random {
+            return Err(CalibError::invalid("size_ratio", self.size_ratio, "1 unless lattice = random"));
+        }
+        Ok(())
+    }
+
+    /// Whether the array is bidisperse.
+    pub fn bidisperse(&self) -> bool {
+        self.size_ratio > 1.0
+    }
+}
+
+/// Per-species mean drag of a bidisperse case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpeciesResult {
+    /// y_i = d_i / <d> (Sauter mean)
+    pub y_i: f64,
+    /// mean over the species of F_i / F, F_i = F_d,i / (3 pi mu d_i U_s)
+    pub fi_over_f: f64,
+    pub n: usize,
+}
+
+/// Result of one case (JSON keys of interfaces.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseResult {
+    pub lattice: String,
+    pub composition: String,
+    pub size_ratio: f64,
+    pub phi: f64,
+    pub d: f64,
+    pub cells: usize,
+    pub n_spheres: usize,
+    pub re_target: f64,
+    pub re: f64,
+    pub tau: f64,
+    pub collision: String,
+    pub boundary: String,
+    pub seed: u64,
+    pub realisation: u64,
+    #[serde(rename = "F")]
+    pub f: Option<f64>,
+    #[serde(rename = "K")]
+    pub k: Option<f64>,
+    #[serde(rename = "F_mem_over_body")]
+    pub f_mem_over_body: Option<f64>,
+    #[serde(rename = "F_std")]
+    pub f_std: Option<f64>,
+    pub species: Vec<SpeciesResult>,
+    pub steps: u64,
+    pub converged: bool,
+    pub message: String,
+    pub wall_s: f64,
+    pub cell_updates: f64,
+    pub mlups: f64,
+    /// body force (lattice units) at the end
+    pub g: f64,
+    /// largest node speed at the end (lattice units)
+    pub u_max: f64,
+}
+
+/// Builds the geometry of a case; returns it with the Sauter mean diameter.
+pub fn build_geometry(cfg: &CaseConfig) -> Result<(Geometry, f64)> {
+    cfg.validate()?;
+    let (unit, centres_frac): (Vec<(f64, usize)>, Option<Vec<[f64; 3]>>) = match cfg.lattice {
+        Lattice::Random => {
+            let mut v = Vec::new();
+            if cfg.bidisperse() {
+                let r = cfg.size_ratio;
+                let x = cfg.large_fraction;
+                let nl = ((cfg.n_spheres as f64) / (1.0 + r.powi(3) * (1.0 - x) / x)).round().max(1.0) as usize;
+                let nl = nl.min(cfg.n_spheres.saturating_sub(1)).max(1);
+                for _ in 0..cfg.n_spheres - nl {
+                    v.push((1.0, 0));
+                }
+                for _ in 0..nl {
+                    v.push((r, 1));
+                }
+            } else {
+                for _ in 0..cfg.n_spheres {
+                    v.push((1.0, 0));
+                }
+            }
+            (v, None)
+        }
+        lat => {
+            let b = lat.basis();
+            (b.iter().map(|_| (1.0, 0)).collect(), Some(b))
+        }
+    };
+    let s3: f64 = unit.iter().map(|(d, _)| d.powi(3)).sum();
+    let s2: f64 = unit.iter().map(|(d, _)| d.powi(2)).sum();
+    let sauter_unit = s3 / s2;
+    let vol_unit = PI / 6.0 * s3;
+    let scale0 = cfg.d / sauter_unit;
+    let edge = (scale0 * (vol_unit / cfg.phi).cbrt()).round().max(4.0) as usize;
+    if edge > 320 {
+        return Err(CalibError::invalid("d", cfg.d, format!("a box edge <= 320 (this case needs {edge})")));
+    }
+    let scale = (cfg.phi * (edge as f64).powi(3) / vol_unit).cbrt();
+    let diam: Vec<f64> = unit.iter().map(|(d, _)| d * scale).collect();
+    let l = edge as f64;
+    let centres: Vec<[f64; 3]> = match centres_frac {
+        Some(b) => {
+            // realisation 0: centred between nodes symmetrically; others: a
+            // random sub-cell offset of the whole array (smooths staircase noise)
+            let mut s = [0.5 * (l - 1.0); 3];
+            if cfg.realisation > 0 {
+                let mut rng = crate::core::rng::seeded(cfg.seed, 0x0FF5_E700 + cfg.realisation);
+                for a in s.iter_mut() {
+                    *a += crate::core::rng::uniform(&mut rng);
+                }
+            }
+            b.iter().map(|p| [p[0] * l + s[0], p[1] * l + s[1], p[2] * l + s[2]]).collect()
+        }
+        None => random_packing(&diam, l, 0.0, cfg.seed, cfg.realisation)?,
+    };
+    let spheres: Vec<Sphere> = centres
+        .iter()
+        .zip(unit.iter().zip(diam.iter()))
+        .map(|(c, ((_, sp), d))| Sphere { center: *c, diameter: *d, species: *sp })
+        .collect();
+    let geom = Geometry::new(edge, edge, edge, spheres, false);
+    if geom.n_fluid == 0 {
+        return Err(CalibError::invalid("phi", cfg.phi, "a geometry with fluid nodes"));
+    }
+    Ok((geom, sauter_unit * scale))
+}
+
+/// d ln F / d ln Re of the Beetstra (2007) law (for the Re controller).
+fn drag_slope(phi: f64, re: f64) -> f64 {
+    let h = 1e-3;
+    let f1 = drag::beetstra2007(phi, re * (1.0 + h));
+    let f0 = drag::beetstra2007(phi, re * (1.0 - h));
+    (f1 / f0).ln() / ((1.0 + h) / (1.0 - h)).ln()
+}
+
+/// Runs one case to convergence or to its step budget. A run that does not
+/// converge (or diverges) returns `converged: false` with a message.
+pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
+    let t0 = std::time::Instant::now();
+    let (geom, dm) = build_geometry(cfg)?;
+    let edge = geom.nx;
+    let v = geom.cells() as f64;
+    let nf = geom.n_fluid as f64;
+    let s3: f64 = geom.spheres.iter().map(|s| s.diameter.powi(3)).sum();
+    let n_eq = s3 / dm.powi(3);
+    let phi = geom.phi_exact();
+    let eps = 1.0 - phi;
+    let linear = cfg.re == 0.0;
+    let tau = match cfg.tau {
+        Some(t) => t,
+        None if linear => 1.0,
+        None => (0.5 + 3.0 * cfg.u_lattice * eps * dm / cfg.re).min(1.0),
+    };
+    let nu = viscosity(tau);
+    let us0 = if linear { 1e-3 } else { cfg.re * nu / dm };
+    let f_est = drag::beetstra2007(phi.min(0.6), cfg.re);
+    let mut g = f_est * 3.0 * PI * nu * dm * us0 * n_eq / nf;
+    let params = SolverParams { tau, magic: cfg.magic, collision: cfg.collision, boundary: cfg.boundary, linear };
+    let mut solver = Solver::new(geom, params, [g, 0.0, 0.0]);
+    let l = edge as f64;
+    let mut window = (0.02 * l * l / nu).round();
+    if !linear {
+        window = window.min((2.0 * l / us0).round());
+    }
+    let window = window.clamp(20.0, 5000.0) as u64;
+
+    let mut hist: Vec<f64> = Vec::new();
+    let mut converged = false;
+    let mut message = String::new();
+    let mut last: Option<(f64, f64, f64, Vec<[f64; 3]>, f64, f64)> = None; // F, Re, rho, mem, us, umax
+    let mut since_change = 0;
+    while solver.steps < cfg.max_steps {
+        for _ in 0..window - 1 {
+            solver.step();
+        }
+        let mem = solver.step_measure();
+        let m = solver.moments();
+        let us = m.u_sum[0] / v;
+        if !m.finite || !(m.u_max < 0.4) || !(us > 0.0) {
+            message = format!(
+                "diverged at step {} (u_max = {:.3e}, finite = {}); tau = {tau}, collision = {}",
+                solver.steps,
+                m.u_max,
+                m.finite,
+                cfg.collision.name()
+            );
+            last = None;
+            break;
+        }
+        let mu = m.rho_mean * nu;
+        let f = g * nf / (n_eq * 3.0 * PI * mu * dm * us);
+        let re = dm * us / nu;
+        hist.push(f);
+        since_change += 1;
+        last = Some((f, re, m.rho_mean, mem, us, m.u_max));
+        let nh = hist.len();
+        if nh < 3 {
+            continue;
+        }
+        let d1 = hist[nh - 1] - hist[nh - 2];
+        let d0 = hist[nh - 2] - hist[nh - 3];
+        let rel = d1.abs() / f.abs();
+        let r = if d0 != 0.0 { d1 / d0 } else { 0.0 };
+        let est = if r >= 0.0 && r < 0.99 { rel / (1.0 - r) } else if r < 0.0 { rel } else { rel * 100.0 };
+        if !linear {
+            let re_err = re / cfg.re - 1.0;
+            if est < 1e-2 && re_err.abs() > 0.5 * cfg.re_tol && since_change >= 3 {
+                let s = 1.0 + drag_slope(phi.min(0.6), re);
+                g *= (cfg.re / re).powf(s);
+                solver.g = [g, 0.0, 0.0];
+                hist.clear();
+                since_change = 0;
+                continue;
+            }
+            if est < cfg.tol && rel < cfg.tol && re_err.abs() < cfg.re_tol {
+                converged = true;
+                break;
+            }
+        } else if est < cfg.tol && rel < cfg.tol {
+            converged = true;
+            break;
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let steps = solver.steps;
+    let cell_updates = nf * steps as f64;
+    let geom = &solver.geom;
+    let bidisperse = cfg.bidisperse();
+    let mut res = CaseResult {
+        lattice: cfg.lattice.name().into(),
+        composition: if bidisperse { "bi".into() } else { "mono".into() },
+        size_ratio: cfg.size_ratio,
+        phi,
+        d: dm,
+        cells: edge,
+        n_spheres: geom.spheres.len(),
+        re_target: cfg.re,
+        re: f64::NAN,
+        tau,
+        collision: cfg.collision.name().into(),
+        boundary: cfg.boundary.name().into(),
+        seed: cfg.seed,
+        realisation: cfg.realisation,
+        f: None,
+        k: None,
+        f_mem_over_body: None,
+        f_std: None,
+        species: Vec::new(),
+        steps,
+        converged,
+        message,
+        wall_s: wall,
+        cell_updates,
+        mlups: cell_updates / wall.max(1e-9) / 1e6,
+        g,
+        u_max: f64::NAN,
+    };
+    if let Some((f, re, rho, mem, us, umax)) = last {
+        let mu = rho * nu;
+        let body = g * nf;
+        let mem_sum: f64 = mem.iter().map(|m| m[0]).sum();
+        let ratio = mem_sum / body;
+        let fi: Vec<f64> =
+            mem.iter().zip(geom.spheres.iter()).map(|(m, s)| m[0] / (3.0 * PI * mu * s.diameter * us) / ratio).collect();
+        let mean = fi.iter().sum::<f64>() / fi.len() as f64;
+        let var = if fi.len() > 1 { fi.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (fi.len() - 1) as f64 } else { 0.0 };
+        res.f = Some(f);
+        res.k = Some(f * v / nf);
+        res.f_mem_over_body = Some(ratio);
+        res.f_std = Some(var.sqrt());
+        res.re = if linear { 0.0 } else { re };
+        res.u_max = umax;
+        if bidisperse {
+            for sp in 0..2 {
+                let sel: Vec<usize> = (0..fi.len()).filter(|&i| geom.spheres[i].species == sp).collect();
+                if sel.is_empty() {
+                    continue;
+                }
+                let m = sel.iter().map(|&i| fi[i]).sum::<f64>() / sel.len() as f64;
+                res.species.push(SpeciesResult { y_i: geom.spheres[sel[0]].diameter / dm, fi_over_f: m / f, n: sel.len() });
+            }
+        }
+        if !converged && res.message.is_empty() {
+            res.message = format!("not converged within max_steps = {} (F = {f:.6}, Re = {re:.4})", cfg.max_steps);
+        }
+    }
+    Ok(res)
+}

@@ -25,6 +25,15 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
             let fk = src[k * n + i];
             f[q] = match boundary {
                 Boundary::Bounceback => fk,
+                Boundary::Cli => {
+                    let qw = geom.wall_fraction(i, k);
+                    let back = geom.neighbour(i, q);
+                    if geom.is_solid(back) {
+                        fk
+                    } else {
+                        fk + (1.0 - 2.0 * qw) / (1.0 + 2.0 * qw) * (src[k * n + back] - src[q * n + i])
+                    }
+                }
                 Boundary::Bouzidi => {
                     let qw = geom.wall_fraction(i, k);
                     let back = geom.neighbour(i, q);

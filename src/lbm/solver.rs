@@ -9,7 +9,10 @@
 //!   q < 1/2: f_kbar(x, t+1) = 2q f*_k(x) + (1 - 2q) f*_k(x - c_k),
 //!   q >= 1/2: f_kbar(x, t+1) = f*_k(x)/(2q) + (2q - 1)/(2q) f*_kbar(x);
 //!   if x - c_k is solid (narrow gap) the q >= 1/2 form is used for q >= 1/2
-//!   and half-way bounce-back for q < 1/2.
+//!   and half-way bounce-back for q < 1/2;
+//! - central linear interpolation (CLI, Ginzburg, Verhaeghe & d'Humieres 2008):
+//!   f_kbar(x, t+1) = f*_k(x) + (1 - 2q)/(1 + 2q) (f*_k(x - c_k) - f*_kbar(x)),
+//!   half-way bounce-back if x - c_k is solid.
 //! Momentum exchange (Ladd 1994) on the sphere: sum over links of
 //! c_k (f*_k(x) + f_kbar(x, t+1)).
 use super::geometry::Geometry;
@@ -31,6 +34,8 @@ pub enum Collision {
 pub enum Boundary {
     Bounceback,
     Bouzidi,
+    /// Ginzburg's central linear interpolation (CLI)
+    Cli,
 }
 
 impl Collision {
@@ -47,6 +52,7 @@ impl Boundary {
         match self {
             Boundary::Bounceback => "bounceback",
             Boundary::Bouzidi => "bouzidi",
+            Boundary::Cli => "cli",
         }
     }
 }
@@ -118,14 +124,21 @@ impl Solver {
         let n = self.geom.cells();
         let mut force = if measure { vec![[0.0; 3]; self.geom.spheres.len()] } else { Vec::new() };
         let f = &mut self.f;
-        let bouzidi = self.params.boundary == Boundary::Bouzidi;
+        let scheme = self.params.boundary;
         for l in &self.geom.links {
             let k = l.k as usize;
             let kb = opp(k);
             let x = l.cell as usize;
             let fk = f[k * n + x];
-            let v = if !bouzidi {
+            let v = if scheme == Boundary::Bounceback {
                 fk
+            } else if scheme == Boundary::Cli {
+                if l.back != u32::MAX {
+                    let kap = (1.0 - 2.0 * l.qw) / (1.0 + 2.0 * l.qw);
+                    fk + kap * (f[k * n + l.back as usize] - f[kb * n + x])
+                } else {
+                    fk
+                }
             } else if l.qw < 0.5 {
                 if l.back != u32::MAX {
                     2.0 * l.qw * fk + (1.0 - 2.0 * l.qw) * f[k * n + l.back as usize]

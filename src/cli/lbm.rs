@@ -1,0 +1,177 @@
+//! `calib lbm case|run|bench` (interfaces.md). Flags -> plain config structs;
+//! the stage code never sees clap types.
+use calib::artifacts::Store;
+use calib::lbm::bench::{BenchConfig, run_bench};
+use calib::lbm::case::{CaseConfig, Lattice, run_case};
+use calib::lbm::solver::{Boundary, Collision};
+use calib::lbm::stage;
+use clap::{Args, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Subcommand, Debug)]
+pub enum LbmCmd {
+    /// One drag case; result as JSON on stdout with --json
+    Case(CaseArgs),
+    /// A sweep from a preset -> data/lbm/<id>/
+    Run(RunArgs),
+    /// Kernel throughput and STREAM-copy bandwidth of this machine
+    Bench(BenchArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum LatticeArg {
+    Sc,
+    Bcc,
+    Fcc,
+    Random,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum CollisionArg {
+    Trt,
+    Bgk,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum BoundaryArg {
+    Bounceback,
+    Bouzidi,
+    Cli,
+}
+
+#[derive(Args, Debug)]
+pub struct CaseArgs {
+    #[arg(long, value_enum, default_value = "sc")]
+    pub lattice: LatticeArg,
+    #[arg(long)]
+    pub phi: f64,
+    /// target (Sauter mean) sphere diameter, lattice units
+    #[arg(long, default_value_t = 16.0)]
+    pub d: f64,
+    /// superficial Reynolds number (0 = Stokes)
+    #[arg(long, default_value_t = 0.0)]
+    pub re: f64,
+    #[arg(long)]
+    pub tau: Option<f64>,
+    /// TRT magic parameter
+    #[arg(long, default_value_t = 3.0 / 16.0)]
+    pub magic: f64,
+    #[arg(long, value_enum, default_value = "trt")]
+    pub collision: CollisionArg,
+    #[arg(long, value_enum, default_value = "bouzidi")]
+    pub boundary: BoundaryArg,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 0)]
+    pub realisation: u64,
+    /// convergence tolerance (estimated relative distance of F from its limit)
+    #[arg(long, default_value_t = 1e-4)]
+    pub tol: f64,
+    #[arg(long, default_value_t = 200_000)]
+    pub max_steps: u64,
+    /// spheres in a random array
+    #[arg(long, default_value_t = 16)]
+    pub n_spheres: usize,
+    /// d_large/d_small for a bidisperse random array (1 = monodisperse)
+    #[arg(long, default_value_t = 1.0)]
+    pub size_ratio: f64,
+    /// solids volume fraction of the large species
+    #[arg(long, default_value_t = 0.5)]
+    pub large_fraction: f64,
+    /// mean interstitial lattice speed at finite Re (sets tau when not given)
+    #[arg(long, default_value_t = 0.04)]
+    pub u_lattice: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[arg(long)]
+    pub config: PathBuf,
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// box edge N of the N^3 benchmark lattice
+    #[arg(long, default_value_t = 96)]
+    pub cells: usize,
+    /// time steps measured
+    #[arg(long, default_value_t = 30)]
+    pub steps: usize,
+    /// threads (default: all rayon threads)
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn case_config(a: &CaseArgs) -> CaseConfig {
+    let lattice = match a.lattice {
+        LatticeArg::Sc => Lattice::Sc,
+        LatticeArg::Bcc => Lattice::Bcc,
+        LatticeArg::Fcc => Lattice::Fcc,
+        LatticeArg::Random => Lattice::Random,
+    };
+    let mut c = CaseConfig::new(lattice, a.phi, a.d, a.re);
+    c.tau = a.tau;
+    c.magic = a.magic;
+    c.collision = match a.collision {
+        CollisionArg::Trt => Collision::Trt,
+        CollisionArg::Bgk => Collision::Bgk,
+    };
+    c.boundary = match a.boundary {
+        BoundaryArg::Bounceback => Boundary::Bounceback,
+        BoundaryArg::Bouzidi => Boundary::Bouzidi,
+        BoundaryArg::Cli => Boundary::Cli,
+    };
+    c.seed = a.seed;
+    c.realisation = a.realisation;
+    c.tol = a.tol;
+    c.max_steps = a.max_steps;
+    c.n_spheres = a.n_spheres;
+    c.size_ratio = a.size_ratio;
+    c.large_fraction = a.large_fraction;
+    c.u_lattice = a.u_lattice;
+    c
+}
+
+pub fn dispatch(cmd: LbmCmd) -> anyhow::Result<i32> {
+    match cmd {
+        LbmCmd::Case(a) => {
+            let cfg = case_config(&a);
+            let r = run_case(&cfg)?;
+            let v = serde_json::to_value(&r)?;
+            if a.json {
+                super::emit_json(&v);
+            } else {
+                eprintln!("{}", serde_json::to_string_pretty(&v)?);
+            }
+            if !r.converged {
+                eprintln!("calib lbm case: not converged: {}", r.message);
+            }
+            Ok(if r.converged { 0 } else { 1 })
+        }
+        LbmCmd::Run(a) => {
+            let cfg = stage::load_config(&a.config)?;
+            let store = Store::new(&a.data);
+            let out = stage::run_stage(&cfg, &store, a.force)?;
+            eprintln!("lbm: artifact {} at {} (reused: {})", out.id, out.path.display(), out.reused);
+            Ok(0)
+        }
+        LbmCmd::Bench(a) => {
+            let cfg = BenchConfig { edge: a.cells, steps: a.steps, threads: a.threads };
+            let r = run_bench(&cfg)?;
+            if a.json {
+                super::emit_json(&r);
+            } else {
+                eprintln!("{}", serde_json::to_string_pretty(&r)?);
+            }
+            Ok(0)
+        }
+    }
+}

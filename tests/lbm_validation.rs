@@ -1,0 +1,89 @@
+//! Validation against published numbers (stated source and tolerance).
+//!
+//! Reference: Zick & Homsy (1982), J. Fluid Mech. 115, 13-26, Table 2:
+//! simple-cubic arrays, K = F_tot/(6 pi mu a U_s) (U_s superficial) =
+//! conventions.md K. Values as transcribed in Basilisk's
+//! src/test/spheres.c: phi 0.125 -> 4.292, 0.216 -> 7.442, 0.343 -> 15.4.
+use calib::lbm::case::{CaseConfig, Lattice, run_case};
+use calib::lbm::extrap::extrapolate;
+use calib::lbm::solver::{Boundary, Collision};
+
+const ZH: [(f64, f64); 3] = [(0.125, 4.292), (0.216, 7.442), (0.343, 15.4)];
+
+fn sc(phi: f64, d: f64, boundary: Boundary, tau: f64, collision: Collision, realisation: u64) -> f64 {
+    let mut c = CaseConfig::new(Lattice::Sc, phi, d, 0.0);
+    c.boundary = boundary;
+    c.tau = Some(tau);
+    c.collision = collision;
+    c.tol = 1e-5;
+    c.realisation = realisation;
+    let r = run_case(&c).unwrap();
+    assert!(r.converged, "{r:?}");
+    let ratio = r.f_mem_over_body.unwrap();
+    assert!((ratio - 1.0).abs() < 1e-3, "momentum exchange / body force = {ratio}");
+    r.k.unwrap()
+}
+
+/// Interpolated bounce-back at d = 16: within 1.5 % of Zick & Homsy for
+/// phi <= 0.35 (CLI at tau = 1; Bouzidi linear at tau = 0.7, where its
+/// tau-dependent wall position is closest to the exact one).
+#[test]
+fn sc_drag_d16_interpolated_within_1p5_percent_of_zick_homsy() {
+    for (phi, kzh) in ZH {
+        for (b, tau) in [(Boundary::Cli, 1.0), (Boundary::Bouzidi, 0.7)] {
+            let k = sc(phi, 16.0, b, tau, Collision::Trt, 0);
+            let err = k / kzh - 1.0;
+            eprintln!("SC phi {phi} {b:?} tau {tau}: K = {k:.4} (Zick-Homsy {kzh}), error {:.2} %", 100.0 * err);
+            assert!(err.abs() < 0.015, "phi {phi} {b:?}: K {k} vs {kzh}");
+        }
+    }
+}
+
+/// Half-way bounce-back at d = 16 is first order: error of several percent,
+/// so the check above is discriminating.
+#[test]
+fn sc_drag_bounceback_is_visibly_less_accurate() {
+    let k = sc(0.343, 16.0, Boundary::Bounceback, 1.0, Collision::Trt, 0);
+    eprintln!("SC phi 0.343 bounce-back d 16: K = {k:.4} vs 15.4");
+    assert!((k / 15.4 - 1.0).abs() > 0.02);
+}
+
+/// TRT (Lambda = 3/16) drag independent of tau in [0.6, 2] to 0.5 % for
+/// half-way bounce-back and CLI; BGK drifts by more than 1 % over that range.
+#[test]
+fn trt_drag_independent_of_tau() {
+    for b in [Boundary::Bounceback, Boundary::Cli] {
+        let ks: Vec<f64> = [0.6, 1.0, 2.0].iter().map(|&t| sc(0.343, 16.0, b, t, Collision::Trt, 0)).collect();
+        let spread = (ks.iter().cloned().fold(f64::MIN, f64::max) - ks.iter().cloned().fold(f64::MAX, f64::min)) / ks[1];
+        eprintln!("TRT {b:?}: K(tau = 0.6, 1, 2) = {ks:?}, spread {:.4} %", 100.0 * spread);
+        assert!(spread < 0.005, "{b:?} spread {spread}");
+    }
+    let ks: Vec<f64> = [0.6, 2.0].iter().map(|&t| sc(0.343, 16.0, Boundary::Bounceback, t, Collision::Bgk, 0)).collect();
+    let drift = (ks[1] / ks[0] - 1.0).abs();
+    eprintln!("BGK bounce-back: K(tau = 0.6, 2) = {ks:?}, drift {:.2} %", 100.0 * drift);
+    assert!(drift > 0.01);
+}
+
+/// Extrapolation in d (12, 16, 20; 4 sub-cell offsets each, averaged) with
+/// CLI: within 0.5 % of Zick & Homsy at phi = 0.216.
+#[test]
+fn sc_drag_extrapolated_within_0p5_percent() {
+    let (phi, kzh) = ZH[1];
+    let mut ds = Vec::new();
+    let mut ks = Vec::new();
+    let mut se = Vec::new();
+    for d in [12.0, 16.0, 20.0] {
+        let v: Vec<f64> = (1..=4).map(|r| sc(phi, d, Boundary::Cli, 1.0, Collision::Trt, r)).collect();
+        let m = v.iter().sum::<f64>() / 4.0;
+        let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 3.0).sqrt() / 2.0;
+        // d actually used (box edge rounded to hit phi exactly)
+        let l = (d * (std::f64::consts::PI / (6.0 * phi)).cbrt()).round();
+        ds.push(l * (6.0 * phi / std::f64::consts::PI).cbrt());
+        ks.push(m);
+        se.push(s);
+    }
+    let e = extrapolate(&ds, &ks, &se).unwrap();
+    let err = e.f_inf / kzh - 1.0;
+    eprintln!("SC phi {phi}: d {ds:?} K {ks:?} -> K_inf {:.4} +- {:.4} ({}), error {:.2} %", e.f_inf, e.f_inf_err, e.model, 100.0 * err);
+    assert!(err.abs() < 0.005);
+}

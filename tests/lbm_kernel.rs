@@ -12,7 +12,7 @@ fn compare(boundary: Boundary, linear: bool, collision: Collision) -> f64 {
         Sphere { center: [0.4, 11.0, 0.8], diameter: 4.4, species: 1 },
     ];
     let geom = Geometry::new(13, 12, 11, spheres, false);
-    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear };
+    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear, mass_correction: false };
     let mut s = Solver::new(geom.clone(), params, [2e-4, -5e-5, 3e-5]);
     // perturb the state so that every term matters
     let n = geom.cells();
@@ -48,6 +48,8 @@ fn fast_kernel_matches_reference() {
         (Boundary::Bouzidi, false, Collision::Trt),
         (Boundary::Bouzidi, true, Collision::Trt),
         (Boundary::Bounceback, true, Collision::Bgk),
+        (Boundary::Cli, false, Collision::Trt),
+        (Boundary::Bouzidi, false, Collision::Reg),
     ] {
         let d = compare(b, lin, c);
         // populations are ~0.03..0.33; 1e-15 absolute is round-off
@@ -63,7 +65,7 @@ fn poiseuille(tau: f64, linear: bool, collision: Collision) -> f64 {
     let ny = 12;
     let geom = Geometry::new(4, ny, 3, vec![], true);
     let g = 1e-6;
-    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear };
+    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear, mass_correction: false };
     let mut s = Solver::new(geom, params, [g, 0.0, 0.0]);
     let nu = (tau - 0.5) / 3.0;
     let h = (ny - 2) as f64;

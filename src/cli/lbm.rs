@@ -30,6 +30,7 @@ pub enum LatticeArg {
 pub enum CollisionArg {
     Trt,
     Bgk,
+    Reg,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -123,6 +124,7 @@ fn case_config(a: &CaseArgs) -> CaseConfig {
     c.collision = match a.collision {
         CollisionArg::Trt => Collision::Trt,
         CollisionArg::Bgk => Collision::Bgk,
+        CollisionArg::Reg => Collision::Reg,
     };
     c.boundary = match a.boundary {
         BoundaryArg::Bounceback => Boundary::Bounceback,

@@ -58,7 +58,7 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Value> {
         let n = cfg.edge;
         let geom = Geometry::new(n, n, n, vec![], false);
         let params =
-            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Bounceback, linear: false };
+            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Bounceback, linear: false, mass_correction: false };
         let mut s = Solver::new(geom, params, [1e-6, 0.0, 0.0]);
         for _ in 0..3 {
             s.step();

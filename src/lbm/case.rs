@@ -347,26 +347,28 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
     let us0 = if linear { 1e-3 } else { cfg.re * nu / dm };
     let f_est = drag::beetstra2007(phi.min(0.6), cfg.re);
     let mut g = f_est * 3.0 * PI * nu * dm * us0 * n_eq / nf;
-    let params = SolverParams { tau, magic: cfg.magic, collision: cfg.collision, boundary: cfg.boundary, linear };
+    let params = SolverParams { tau, magic: cfg.magic, collision: cfg.collision, boundary: cfg.boundary, linear, mass_correction: !linear };
     let mut solver = Solver::new(geom, params, [g, 0.0, 0.0]);
     let l = edge as f64;
     let mut window = (0.02 * l * l / nu).round();
     if !linear {
-        window = window.min((2.0 * l / us0).round());
+        window = window.min((0.5 * l / us0).round());
     }
-    let window = window.clamp(20.0, 5000.0) as u64;
+    let window = window.clamp(20.0, 2000.0) as u64;
 
     let mut hist: Vec<f64> = Vec::new();
     let mut converged = false;
     let mut message = String::new();
     let mut last: Option<(f64, f64, f64, Vec<[f64; 3]>, f64, f64)> = None; // F, Re, rho, mem, us, umax
     let mut since_change = 0;
+    let trace = std::env::var_os("CALIB_LBM_TRACE").is_some();
     while solver.steps < cfg.max_steps {
         for _ in 0..window - 1 {
             solver.step();
         }
         let mem = solver.step_measure();
         let m = solver.moments();
+        solver.rho_ref = if m.rho_mean.is_finite() { m.rho_mean } else { 1.0 };
         let us = m.u_sum[0] / v;
         if !m.finite || !(m.u_max < 0.4) || !(us > 0.0) {
             message = format!(
@@ -383,6 +385,9 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         let f = g * nf / (n_eq * 3.0 * PI * mu * dm * us);
         let re = dm * us / nu;
         hist.push(f);
+        if trace {
+            eprintln!("step {} g {g:.4e} U_s {us:.4e} Re {re:.4} F {f:.5} u_max {:.4} rho {:.6}", solver.steps, m.u_max, m.rho_mean);
+        }
         since_change += 1;
         last = Some((f, re, m.rho_mean, mem, us, m.u_max));
         let nh = hist.len();
@@ -396,7 +401,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         let est = if r >= 0.0 && r < 0.99 { rel / (1.0 - r) } else if r < 0.0 { rel } else { rel * 100.0 };
         if !linear {
             let re_err = re / cfg.re - 1.0;
-            if est < 1e-2 && re_err.abs() > 0.5 * cfg.re_tol && since_change >= 3 {
+            if est < 1e-2 && re_err.abs() > 0.5 * cfg.re_tol && since_change >= 2 {
                 let s = 1.0 + drag_slope(phi.min(0.6), re);
                 g *= (cfg.re / re).powf(s);
                 solver.g = [g, 0.0, 0.0];

@@ -29,6 +29,9 @@ pub struct KernelParams {
     pub g: [f64; 3],
     /// Stokes (linear) equilibrium and forcing
     pub linear: bool,
+    /// regularised BGK (Latt & Chopard 2006): non-equilibrium projected on its
+    /// second-order Hermite part before relaxation (odd and ghost parts reset)
+    pub regularized: bool,
 }
 
 #[derive(Clone, Copy)]
@@ -67,6 +70,36 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
             let b = -om * (0.5 * d[q] - 3.0 * w * cj) + fm * 3.0 * w * cg;
             f[q] += a + b;
             f[q + 9] += a - b;
+        }
+    } else if p.regularized {
+        let inv = 1.0 / rho;
+        let ux = jx * inv;
+        let uy = jy * inv;
+        let uz = jz * inv;
+        let u2 = ux * ux + uy * uy + uz * uz;
+        let ug = ux * g[0] + uy * g[1] + uz * g[2];
+        // second moments of f from the pair sums
+        let third = rho / 3.0;
+        let nxx = s[1] + s[4] + s[5] + s[6] + s[7] - rho * ux * ux - third + ux * g[0];
+        let nyy = s[2] + s[4] + s[5] + s[8] + s[9] - rho * uy * uy - third + uy * g[1];
+        let nzz = s[3] + s[6] + s[7] + s[8] + s[9] - rho * uz * uz - third + uz * g[2];
+        let nxy = s[4] - s[5] - rho * ux * uy + 0.5 * (ux * g[1] + uy * g[0]);
+        let nxz = s[6] - s[7] - rho * ux * uz + 0.5 * (ux * g[2] + uz * g[0]);
+        let nyz = s[8] - s[9] - rho * uy * uz + 0.5 * (uy * g[2] + uz * g[1]);
+        let tr3 = (nxx + nyy + nzz) / 3.0;
+        let r = 1.0 - op;
+        f[0] = W[0] * rho * (1.0 - 1.5 * u2) - r * W[0] * 4.5 * tr3 - fp * 3.0 * W[0] * ug;
+        for q in 1..10 {
+            let c = C[q];
+            let (cx, cy, cz) = (c[0] as f64, c[1] as f64, c[2] as f64);
+            let cu = cx * ux + cy * uy + cz * uz;
+            let cg = cx * g[0] + cy * g[1] + cz * g[2];
+            let w = W[q];
+            let cnc = cx * cx * nxx + cy * cy * nyy + cz * cz * nzz + 2.0 * (cx * cy * nxy + cx * cz * nxz + cy * cz * nyz);
+            let a = w * rho * (1.0 + 4.5 * cu * cu - 1.5 * u2) + r * w * 4.5 * (cnc - tr3) + fp * w * (9.0 * cu * cg - 3.0 * ug);
+            let b = 3.0 * w * rho * cu + 0.5 * 3.0 * w * cg;
+            f[q] = a + b;
+            f[q + 9] = a - b;
         }
     } else {
         let inv = 1.0 / rho;

@@ -16,3 +16,4 @@ pub mod stage;
 pub use geometry::{Geometry, Sphere};
 pub use solver::{Boundary, Collision, Solver, SolverParams};
 pub use case::{CaseConfig, CaseResult, Lattice, run_case};
+pub mod tables;

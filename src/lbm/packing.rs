@@ -94,7 +94,8 @@ pub fn random_packing(diam: &[f64], edge: f64, gap: f64, seed: u64, stream: u64)
         delta *= if acc > 0.4 { 1.1 } else { 0.8 };
         delta = delta.clamp(1e-4 * dmin, 0.5 * dmin);
         let m = max_contact(&pos, &excl, &bx);
-        let s = (1.0 / m) * (1.0 - 1e-12);
+        // scaling every distance by s keeps all pairs apart iff s >= max sigma/r = m
+        let s = m * (1.0 + 1e-12);
         let lnew = (l * s.min(1.0)).max(edge).max(l * 0.95);
         let f = lnew / l;
         for p in pos.iter_mut() {

@@ -76,6 +76,34 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
                 W[q] * (3.0 * (cg - ug) + 9.0 * cu * cg)
             }
         };
+        if p.regularized {
+            // Latt & Chopard (2006) with Guo forcing: f* = e + (1 - w) w_q 9/2 Q_q:N + (1 - w/2) S+ + S-/2
+            let mut nn = [[0.0; 3]; 3];
+            for a in 0..3 {
+                for b in 0..3 {
+                    let mut m = 0.0;
+                    for q in 0..Q {
+                        m += (C[q][a] * C[q][b]) as f64 * f[q];
+                    }
+                    let d = if a == b { rho / 3.0 } else { 0.0 };
+                    nn[a][b] = m - rho * u[a] * u[b] - d + 0.5 * (u[a] * p.g[b] + u[b] * p.g[a]);
+                }
+            }
+            for q in 0..Q {
+                let o = opp(q);
+                let mut qn = 0.0;
+                for a in 0..3 {
+                    for b in 0..3 {
+                        let d = if a == b { 1.0 / 3.0 } else { 0.0 };
+                        qn += ((C[q][a] * C[q][b]) as f64 - d) * nn[a][b];
+                    }
+                }
+                let sp = 0.5 * (src_term(q) + src_term(o));
+                let sm = 0.5 * (src_term(q) - src_term(o));
+                dst[q * n + i] = eq(q) + (1.0 - p.op) * W[q] * 4.5 * qn + (1.0 - 0.5 * p.op) * sp + 0.5 * sm;
+            }
+            continue;
+        }
         for q in 0..Q {
             let o = opp(q);
             let fp = 0.5 * (f[q] + f[o]);

@@ -26,6 +26,8 @@ use rayon::prelude::*;
 pub enum Collision {
     Trt,
     Bgk,
+    /// regularised BGK (Latt & Chopard 2006): the stable choice at high Re
+    Reg,
 }
 
 /// Solid boundary scheme.
@@ -43,6 +45,7 @@ impl Collision {
         match self {
             Collision::Trt => "trt",
             Collision::Bgk => "bgk",
+            Collision::Reg => "reg",
         }
     }
 }
@@ -68,6 +71,10 @@ pub struct SolverParams {
     pub boundary: Boundary,
     /// Stokes (linear) equilibrium: Re = 0 exactly
     pub linear: bool,
+    /// return the mass that interpolated bounce-back gains or loses each step
+    /// (sum over links of f*_k - f_kbar(t+1)) to the rest populations of the
+    /// boundary nodes, in equal shares per link, so total mass is conserved
+    pub mass_correction: bool,
 }
 
 /// Macroscopic sums over the fluid nodes.
@@ -92,6 +99,10 @@ pub struct Solver {
     pub f: Vec<f64>,
     f2: Vec<f64>,
     pub steps: u64,
+    /// reference density subtracted in the momentum exchange (2 w_k rho_ref
+    /// c_k per link, which sums to zero over the closed solid surface but
+    /// removes the isotropic part from the force on each of two touching spheres)
+    pub rho_ref: f64,
 }
 
 impl Solver {
@@ -106,16 +117,17 @@ impl Solver {
             f[q * n..(q + 1) * n].iter_mut().for_each(|x| *x = v);
         }
         let f2 = f.clone();
-        Solver { geom, params, g, f, f2, steps: 0 }
+        Solver { geom, params, g, f, f2, steps: 0, rho_ref: 1.0 }
     }
 
     /// Kernel parameters of the current state.
     pub fn kernel_params(&self) -> KernelParams {
         let (op, om) = match self.params.collision {
             Collision::Trt => trt_rates(self.params.tau, self.params.magic),
-            Collision::Bgk => (1.0 / self.params.tau, 1.0 / self.params.tau),
+            Collision::Bgk | Collision::Reg => (1.0 / self.params.tau, 1.0 / self.params.tau),
         };
-        KernelParams { op, om, g: self.g, linear: self.params.linear }
+        let regularized = self.params.collision == Collision::Reg && !self.params.linear;
+        KernelParams { op, om, g: self.g, linear: self.params.linear, regularized }
     }
 
     /// Writes the boundary values into the solid slots of `f`; returns the
@@ -125,6 +137,7 @@ impl Solver {
         let mut force = if measure { vec![[0.0; 3]; self.geom.spheres.len()] } else { Vec::new() };
         let f = &mut self.f;
         let scheme = self.params.boundary;
+        let mut deficit = 0.0;
         for l in &self.geom.links {
             let k = l.k as usize;
             let kb = opp(k);
@@ -150,12 +163,19 @@ impl Solver {
                 inv * fk + (1.0 - inv) * f[kb * n + x]
             };
             f[kb * n + l.ghost as usize] = v;
+            deficit += fk - v;
             if measure && l.sphere != u32::MAX {
                 let s = &mut force[l.sphere as usize];
-                let m = fk + v;
+                let m = fk + v - 2.0 * W[k] * self.rho_ref;
                 for a in 0..3 {
                     s[a] += C[k][a] as f64 * m;
                 }
+            }
+        }
+        if self.params.mass_correction && scheme != Boundary::Bounceback && !self.geom.links.is_empty() {
+            let share = deficit / self.geom.links.len() as f64;
+            for l in &self.geom.links {
+                f[l.cell as usize] += share;
             }
         }
         force

@@ -1,7 +1,293 @@
-//! stub
+//! The sweep stage `calib lbm run --config stages/lbm.<preset>.json`:
+//! config file -> `LbmConfig` (serde, deny_unknown_fields, defaults filled)
+//! -> the list of cases -> run in parallel (each case also parallel inside,
+//! rayon nests) with per-case resume (CaseLog) and a progress bar ->
+//! artifact data/lbm/<id>/ with cases, extrapolated, species (and
+//! stability) tables (see tables.rs for the columns).
+use super::case::{CaseConfig, CaseResult, Lattice, run_case};
+use super::solver::{Boundary, Collision};
+use super::tables;
 use crate::artifacts::{StageOutcome, Store};
-use crate::core::Result;
+use crate::core::progress::bar;
+use crate::core::{CalibError, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use std::path::Path;
-pub struct LbmConfig;
-pub fn load_config(_p: &Path) -> Result<LbmConfig> { todo!() }
-pub fn run_stage(_c: &LbmConfig, _s: &Store, _f: bool) -> Result<StageOutcome> { todo!() }
+use std::sync::Mutex;
+
+fn d_real() -> u64 {
+    1
+}
+fn d_n() -> usize {
+    16
+}
+fn d_one() -> f64 {
+    1.0
+}
+fn d_half() -> f64 {
+    0.5
+}
+fn d_tol() -> f64 {
+    1e-4
+}
+fn d_steps() -> u64 {
+    100_000
+}
+fn d_magic() -> f64 {
+    3.0 / 16.0
+}
+fn d_ulat() -> f64 {
+    0.04
+}
+fn d_role() -> String {
+    "fit".into()
+}
+fn d_cli() -> Boundary {
+    Boundary::Cli
+}
+fn d_trt() -> Collision {
+    Collision::Trt
+}
+fn d_re() -> Vec<f64> {
+    vec![0.0]
+}
+
+/// One block of the sweep: the product phi x re x d x realisations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepGroup {
+    pub name: String,
+    /// "fit" groups are extrapolated into extrapolated.csv; "study" groups
+    /// (error against cost of schemes) only appear in cases.csv
+    #[serde(default = "d_role")]
+    pub role: String,
+    pub lattice: Lattice,
+    pub phi: Vec<f64>,
+    #[serde(default = "d_re")]
+    pub re: Vec<f64>,
+    pub d: Vec<f64>,
+    #[serde(default = "d_real")]
+    pub realisations: u64,
+    #[serde(default = "d_n")]
+    pub n_spheres: usize,
+    #[serde(default = "d_one")]
+    pub size_ratio: f64,
+    #[serde(default = "d_half")]
+    pub large_fraction: f64,
+    #[serde(default = "d_cli")]
+    pub boundary: Boundary,
+    #[serde(default = "d_trt")]
+    pub collision: Collision,
+    #[serde(default)]
+    pub tau: Option<f64>,
+    #[serde(default = "d_magic")]
+    pub magic: f64,
+    #[serde(default = "d_tol")]
+    pub tol: f64,
+    #[serde(default = "d_steps")]
+    pub max_steps: u64,
+    #[serde(default = "d_ulat")]
+    pub u_lattice: f64,
+}
+
+/// The stage configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LbmConfig {
+    #[serde(default)]
+    pub preset: String,
+    #[serde(default = "d_real")]
+    pub seed: u64,
+    pub groups: Vec<SweepGroup>,
+    /// run the built-in stiff/extreme cases into stability.csv
+    #[serde(default)]
+    pub stability: bool,
+}
+
+/// One case of the sweep with its group.
+#[derive(Debug, Clone)]
+pub struct SweepCase {
+    pub group: usize,
+    pub phi_nominal: f64,
+    pub cfg: CaseConfig,
+}
+
+/// Reads and validates a config file.
+pub fn load_config(path: &Path) -> Result<LbmConfig> {
+    let text = std::fs::read_to_string(path).map_err(|e| CalibError::io(path, e))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), e.to_string()))?;
+    config_from_json(&v, &path.display().to_string())
+}
+
+/// Parses and validates a config value (every case is range-checked).
+pub fn config_from_json(v: &Value, origin: &str) -> Result<LbmConfig> {
+    let cfg: LbmConfig = serde_json::from_value(v.clone()).map_err(|e| CalibError::bad_file(origin, e.to_string()))?;
+    if cfg.groups.is_empty() {
+        return Err(CalibError::bad_file(origin, "groups: at least one sweep group"));
+    }
+    for g in &cfg.groups {
+        if g.role != "fit" && g.role != "study" {
+            return Err(CalibError::invalid("role", &g.role, "fit | study"));
+        }
+        if g.phi.is_empty() || g.d.is_empty() || g.re.is_empty() || g.realisations == 0 {
+            return Err(CalibError::bad_file(origin, format!("group {}: phi, re, d and realisations must be non-empty", g.name)));
+        }
+    }
+    for c in cases(&cfg) {
+        c.cfg.validate()?;
+    }
+    Ok(cfg)
+}
+
+/// The cases of a config, in a deterministic order.
+pub fn cases(cfg: &LbmConfig) -> Vec<SweepCase> {
+    let mut out = Vec::new();
+    for (gi, g) in cfg.groups.iter().enumerate() {
+        for &phi in &g.phi {
+            for &re in &g.re {
+                for &d in &g.d {
+                    for r in 0..g.realisations {
+                        let mut c = CaseConfig::new(g.lattice, phi, d, re);
+                        c.tau = g.tau;
+                        c.magic = g.magic;
+                        c.collision = g.collision;
+                        c.boundary = g.boundary;
+                        c.seed = cfg.seed;
+                        // ordered lattices: realisation 0 is the centred array, others offset
+                        c.realisation = if g.lattice == Lattice::Random { r } else { r + u64::from(g.realisations > 1) };
+                        c.tol = g.tol;
+                        c.max_steps = g.max_steps;
+                        c.n_spheres = g.n_spheres;
+                        c.size_ratio = g.size_ratio;
+                        c.large_fraction = g.large_fraction;
+                        c.u_lattice = g.u_lattice;
+                        out.push(SweepCase { group: gi, phi_nominal: phi, cfg: c });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn case_key(c: &CaseConfig) -> String {
+    serde_json::to_string(c).unwrap_or_default()
+}
+
+fn failed_result(c: &CaseConfig, msg: String) -> CaseResult {
+    CaseResult {
+        lattice: c.lattice.name().into(),
+        composition: if c.bidisperse() { "bi".into() } else { "mono".into() },
+        size_ratio: c.size_ratio,
+        phi: c.phi,
+        d: c.d,
+        cells: 0,
+        n_spheres: 0,
+        re_target: c.re,
+        re: f64::NAN,
+        tau: c.tau.unwrap_or(f64::NAN),
+        collision: c.collision.name().into(),
+        boundary: c.boundary.name().into(),
+        seed: c.seed,
+        realisation: c.realisation,
+        f: None,
+        k: None,
+        f_mem_over_body: None,
+        f_std: None,
+        species: vec![],
+        steps: 0,
+        converged: false,
+        message: msg,
+        wall_s: 0.0,
+        cell_updates: 0.0,
+        mlups: 0.0,
+        g: f64::NAN,
+        u_max: f64::NAN,
+    }
+}
+
+/// Rough cost of a case (box volume), to start the largest first.
+fn cost(c: &CaseConfig) -> f64 {
+    c.d.powi(3) * if c.lattice == Lattice::Random { c.n_spheres as f64 } else { 1.0 } / c.phi
+}
+
+/// Runs the sweep (reusing a complete artifact unless `force`).
+pub fn run_stage(cfg: &LbmConfig, store: &Store, force: bool) -> Result<StageOutcome> {
+    let resolved = serde_json::to_value(cfg)?;
+    let id = store.id_for("lbm", &resolved, &[]);
+    if store.exists("lbm", &id) && !force {
+        return Ok(StageOutcome { stage: "lbm".into(), id: id.clone(), path: store.path("lbm", &id), reused: true });
+    }
+    let t0 = std::time::Instant::now();
+    let all = cases(cfg);
+    let log = Mutex::new(store.case_log("lbm", &id)?);
+    let mut order: Vec<usize> = (0..all.len()).collect();
+    order.sort_by(|a, b| cost(&all[*b].cfg).partial_cmp(&cost(&all[*a].cfg)).unwrap());
+    let pb = bar(all.len() as u64, "lbm cases");
+    let results: Vec<Result<(usize, CaseResult)>> = order
+        .par_iter()
+        .with_max_len(1)
+        .map(|&i| {
+            let key = case_key(&all[i].cfg);
+            let done = log.lock().map_err(|_| CalibError::Other("case log lock".into()))?.get(&key).cloned();
+            let r = match done.and_then(|v| serde_json::from_value::<CaseResult>(v).ok()) {
+                Some(r) => r,
+                None => {
+                    let r = match run_case(&all[i].cfg) {
+                        Ok(r) => r,
+                        Err(e) => failed_result(&all[i].cfg, e.to_string()),
+                    };
+                    log.lock().map_err(|_| CalibError::Other("case log lock".into()))?.record(&key, serde_json::to_value(&r)?)?;
+                    r
+                }
+            };
+            pb.inc(1);
+            Ok((i, r))
+        })
+        .collect();
+    pb.finish_and_clear();
+    let mut res: Vec<Option<CaseResult>> = vec![None; all.len()];
+    for r in results {
+        let (i, c) = r?;
+        res[i] = Some(c);
+    }
+    let res: Vec<CaseResult> = res.into_iter().map(|r| r.expect("every case ran")).collect();
+    let sweep_s = t0.elapsed().as_secs_f64();
+
+    let stab = if cfg.stability { tables::stability_cases() } else { Vec::new() };
+    let ts = std::time::Instant::now();
+    let stab_res: Vec<(String, String, std::result::Result<CaseResult, String>)> = stab
+        .into_iter()
+        .map(|(name, what, c)| {
+            let r = run_case(&c).map_err(|e| e.to_string());
+            (name, what, r)
+        })
+        .collect();
+    let stab_s = ts.elapsed().as_secs_f64();
+
+    let mut w = store.begin("lbm", &id, resolved, vec![])?;
+    w.write_table("cases", &tables::cases_table(cfg, &all, &res))?;
+    w.write_table("extrapolated", &tables::extrapolated_table(cfg, &all, &res))?;
+    w.write_table("species", &tables::species_table(cfg, &all, &res))?;
+    if cfg.stability {
+        w.write_table("stability", &tables::stability_table(&stab_res))?;
+    }
+    let cu: f64 = res.iter().map(|r| r.cell_updates).sum();
+    let busy: f64 = res.iter().map(|r| r.wall_s).sum();
+    w.timing("sweep_s", sweep_s);
+    w.timing("stability_s", stab_s);
+    w.set_extra(
+        "summary",
+        serde_json::json!({
+            "cases": res.len(),
+            "converged": res.iter().filter(|r| r.converged).count(),
+            "cell_updates": cu,
+            "case_wall_s_sum": busy,
+            "seconds_per_cell_update": if cu > 0.0 { sweep_s / cu } else { 0.0 },
+            "threads": rayon::current_num_threads(),
+        }),
+    );
+    let path = w.commit()?;
+    Ok(StageOutcome { stage: "lbm".into(), id, path, reused: false })
+}

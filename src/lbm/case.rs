@@ -356,7 +356,15 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
     }
     let window = window.clamp(20.0, 2000.0) as u64;
 
+    // finite Re: ramp the force over two flow-through times (fewer start-up
+    // pressure waves, which are barely damped at tau close to 1/2)
+    let ramp: u64 = if linear { 0 } else { (2.0 * l / us0).round() as u64 };
+    if ramp > 0 {
+        solver.g = [0.0; 3];
+    }
     let mut hist: Vec<f64> = Vec::new();
+    let mut rehist: Vec<f64> = Vec::new();
+    let mut unsteady: Option<(f64, f64, f64)> = None;
     let mut converged = false;
     let mut message = String::new();
     let mut last: Option<(f64, f64, f64, Vec<[f64; 3]>, f64, f64)> = None; // F, Re, rho, mem, us, umax
@@ -364,9 +372,17 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
     let trace = std::env::var_os("CALIB_LBM_TRACE").is_some();
     while solver.steps < cfg.max_steps {
         for _ in 0..window - 1 {
+            if solver.steps < ramp && solver.steps % 8 == 0 {
+                // smooth start at finite Re: the body force grows over `ramp` steps
+                let x = (solver.steps as f64 + 8.0) / ramp as f64;
+                solver.g = [g * x.min(1.0), 0.0, 0.0];
+            }
             solver.step();
         }
         let mem = solver.step_measure();
+        if solver.steps < ramp {
+            continue;
+        }
         let m = solver.moments();
         solver.rho_ref = if m.rho_mean.is_finite() { m.rho_mean } else { 1.0 };
         let us = m.u_sum[0] / v;
@@ -385,6 +401,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         let f = g * nf / (n_eq * 3.0 * PI * mu * dm * us);
         let re = dm * us / nu;
         hist.push(f);
+        rehist.push(re);
         if trace {
             eprintln!("step {} g {g:.4e} U_s {us:.4e} Re {re:.4} F {f:.5} u_max {:.4} rho {:.6}", solver.steps, m.u_max, m.rho_mean);
         }
@@ -401,16 +418,35 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         let est = if r >= 0.0 && r < 0.99 { rel / (1.0 - r) } else if r < 0.0 { rel } else { rel * 100.0 };
         if !linear {
             let re_err = re / cfg.re - 1.0;
-            if est < 1e-2 && re_err.abs() > 0.5 * cfg.re_tol && since_change >= 2 {
-                let s = 1.0 + drag_slope(phi.min(0.6), re);
-                g *= (cfg.re / re).powf(s);
+            // unsteady flows (high Re): block means of the last 3 windows
+            let b3 = |v: &[f64], k: usize| v[v.len() - 3 * k..v.len() - 3 * (k - 1)].iter().sum::<f64>() / 3.0;
+            let (fa, rea, spread) = {
+                let t = &hist[nh - 3..];
+                let m = t.iter().sum::<f64>() / 3.0;
+                let sp = (t.iter().cloned().fold(f64::MIN, f64::max) - t.iter().cloned().fold(f64::MAX, f64::min)) / m;
+                (m, b3(&rehist, 1), sp)
+            };
+            let steady = est < 1e-2;
+            let stationary = spread < 5e-2 && nh >= 6 && (fa / b3(&hist, 2) - 1.0).abs() < 2e-2;
+            let re_use = if steady { re } else { rea };
+            let err_use = re_use / cfg.re - 1.0;
+            if (steady || stationary) && err_use.abs() > 0.5 * cfg.re_tol && since_change >= 3 {
+                let s = 1.0 + drag_slope(phi.min(0.6), re_use);
+                g *= (cfg.re / re_use).powf(s);
                 solver.g = [g, 0.0, 0.0];
                 hist.clear();
+                rehist.clear();
                 since_change = 0;
                 continue;
             }
             if est < cfg.tol && rel < cfg.tol && re_err.abs() < cfg.re_tol {
                 converged = true;
+                break;
+            }
+            if nh >= 6 && !steady && (fa / b3(&hist, 2) - 1.0).abs() < cfg.tol.max(2e-3) && err_use.abs() < cfg.re_tol {
+                // statistically stationary: report the block means
+                converged = true;
+                unsteady = Some((fa, rea, spread));
                 break;
             }
         } else if est < cfg.tol && rel < cfg.tol {
@@ -452,7 +488,12 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         g,
         u_max: f64::NAN,
     };
-    if let Some((f, re, rho, mem, us, umax)) = last {
+    if let Some((mut f, mut re, rho, mem, us, umax)) = last {
+        if let Some((fa, rea, spread)) = unsteady {
+            f = fa;
+            re = rea;
+            res.message = format!("unsteady flow: F and Re are means over the last 3 windows (F spread {:.2} %)", 100.0 * spread);
+        }
         let mu = rho * nu;
         let body = g * nf;
         let mem_sum: f64 = mem.iter().map(|m| m[0]).sum();

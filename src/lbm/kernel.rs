@@ -29,8 +29,10 @@ pub struct KernelParams {
     pub g: [f64; 3],
     /// Stokes (linear) equilibrium and forcing
     pub linear: bool,
-    /// regularised BGK (Latt & Chopard 2006): non-equilibrium projected on its
-    /// second-order Hermite part before relaxation (odd and ghost parts reset)
+    /// regularised TRT: the symmetric non-equilibrium is projected on its
+    /// second-order Hermite part (Latt & Chopard 2006; even ghost moments
+    /// reset) before relaxing with omega+; the antisymmetric part relaxes with
+    /// omega- as in TRT, so Lambda keeps its meaning
     pub regularized: bool,
 }
 
@@ -97,7 +99,7 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
             let w = W[q];
             let cnc = cx * cx * nxx + cy * cy * nyy + cz * cz * nzz + 2.0 * (cx * cy * nxy + cx * cz * nxz + cy * cz * nyz);
             let a = w * rho * (1.0 + 4.5 * cu * cu - 1.5 * u2) + r * w * 4.5 * (cnc - tr3) + fp * w * (9.0 * cu * cg - 3.0 * ug);
-            let b = 3.0 * w * rho * cu + 0.5 * 3.0 * w * cg;
+            let b = 0.5 * d[q] - om * (0.5 * d[q] - 3.0 * w * rho * cu) + fm * 3.0 * w * cg;
             f[q] = a + b;
             f[q + 9] = a - b;
         }

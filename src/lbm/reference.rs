@@ -77,7 +77,7 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
             }
         };
         if p.regularized {
-            // Latt & Chopard (2006) with Guo forcing: f* = e + (1 - w) w_q 9/2 Q_q:N + (1 - w/2) S+ + S-/2
+            // regularised TRT: f* = e+ + (1 - w+) w_q 9/2 Q_q:N + (1 - w+/2) S+ + f- - w- (f- - e-) + (1 - w-/2) S-
             let mut nn = [[0.0; 3]; 3];
             for a in 0..3 {
                 for b in 0..3 {
@@ -100,7 +100,10 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
                 }
                 let sp = 0.5 * (src_term(q) + src_term(o));
                 let sm = 0.5 * (src_term(q) - src_term(o));
-                dst[q * n + i] = eq(q) + (1.0 - p.op) * W[q] * 4.5 * qn + (1.0 - 0.5 * p.op) * sp + 0.5 * sm;
+                let ep = 0.5 * (eq(q) + eq(o));
+                let em = 0.5 * (eq(q) - eq(o));
+                let fm = 0.5 * (f[q] - f[o]);
+                dst[q * n + i] = ep + (1.0 - p.op) * W[q] * 4.5 * qn + (1.0 - 0.5 * p.op) * sp + fm - p.om * (fm - em) + (1.0 - 0.5 * p.om) * sm;
             }
             continue;
         }

@@ -26,7 +26,8 @@ use rayon::prelude::*;
 pub enum Collision {
     Trt,
     Bgk,
-    /// regularised BGK (Latt & Chopard 2006): the stable choice at high Re
+    /// regularised TRT (even non-equilibrium projected on second-order Hermite
+    /// polynomials, Latt & Chopard 2006; odd part as TRT): for high Re
     Reg,
 }
 
@@ -123,8 +124,8 @@ impl Solver {
     /// Kernel parameters of the current state.
     pub fn kernel_params(&self) -> KernelParams {
         let (op, om) = match self.params.collision {
-            Collision::Trt => trt_rates(self.params.tau, self.params.magic),
-            Collision::Bgk | Collision::Reg => (1.0 / self.params.tau, 1.0 / self.params.tau),
+            Collision::Trt | Collision::Reg => trt_rates(self.params.tau, self.params.magic),
+            Collision::Bgk => (1.0 / self.params.tau, 1.0 / self.params.tau),
         };
         let regularized = self.params.collision == Collision::Reg && !self.params.linear;
         KernelParams { op, om, g: self.g, linear: self.params.linear, regularized }

@@ -45,8 +45,6 @@ fn tau_near_half_at_high_re_stops_cleanly() {
             assert!(r.f.is_none_or(|f| f.is_finite()));
         }
     }
-    // BGK at this tau cannot hold the flow
-    assert!(!stiff(Collision::Bgk).converged);
 }
 
 /// phi = 0.52, close to the SC touching limit 0.5236: runs and converges;

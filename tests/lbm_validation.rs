@@ -87,3 +87,50 @@ fn sc_drag_extrapolated_within_0p5_percent() {
     eprintln!("SC phi {phi}: d {ds:?} K {ks:?} -> K_inf {:.4} +- {:.4} ({}), error {:.2} %", e.f_inf, e.f_inf_err, e.model, 100.0 * err);
     assert!(err.abs() < 0.005);
 }
+
+/// Random monodisperse arrays at Re = 0 (16 spheres, 2 realisations, d = 6,
+/// 8, 10, extrapolated): within the ~10 % scatter of the van der Hoef et al.
+/// (2005) data around their correlation F0 = 10 phi/eps^2 + eps^2 (1 + 1.5 sqrt(phi)).
+#[test]
+fn random_stokes_within_10_percent_of_van_der_hoef() {
+    let phi = 0.3;
+    let (mut ds, mut fs, mut se) = (vec![], vec![], vec![]);
+    for d in [6.0, 8.0, 10.0] {
+        let mut v = vec![];
+        let mut dd = 0.0;
+        for r in 0..2 {
+            let mut c = CaseConfig::new(Lattice::Random, phi, d, 0.0);
+            c.boundary = Boundary::Cli;
+            c.realisation = r;
+            let res = run_case(&c).unwrap();
+            assert!(res.converged);
+            dd = res.d;
+            v.push(res.f.unwrap());
+        }
+        let m = (v[0] + v[1]) / 2.0;
+        ds.push(dd);
+        fs.push(m);
+        se.push((v[0] - v[1]).abs() / 2.0);
+    }
+    let e = extrapolate(&ds, &fs, &se).unwrap();
+    let want = calib::closures::drag::vdh2005(phi);
+    eprintln!("random phi {phi}: F(d) {fs:?} -> F_inf {:.3} +- {:.3} ({}), vdH {want:.3}", e.f_inf, e.f_inf_err, e.model);
+    assert!((e.f_inf / want - 1.0).abs() < 0.10);
+}
+
+/// Finite Re on a random array (phi 0.4, Re 100, d 12, 8 spheres; BGK +
+/// Bouzidi, the stable combination at tau close to 1/2): within 15 % of
+/// Beetstra et al. (2007).
+#[test]
+fn random_finite_re_within_15_percent_of_beetstra() {
+    let mut c = CaseConfig::new(Lattice::Random, 0.4, 12.0, 100.0);
+    c.collision = Collision::Bgk;
+    c.boundary = Boundary::Bouzidi;
+    c.n_spheres = 8;
+    c.tol = 1e-3;
+    let r = run_case(&c).unwrap();
+    let want = calib::closures::drag::beetstra2007(0.4, 100.0);
+    eprintln!("random phi 0.4 Re {:.2}: F {:?} (Beetstra {want:.3}), tau {:.4}, steps {}", r.re, r.f, r.tau, r.steps);
+    assert!(r.converged);
+    assert!((r.f.unwrap() / want - 1.0).abs() < 0.15);
+}

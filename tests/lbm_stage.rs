@@ -1,0 +1,55 @@
+//! The sweep stage: artifact tables with the columns the fit stage reads,
+//! per-case log, reuse of a complete artifact.
+use calib::artifacts::{Store, Table};
+use calib::lbm::stage::{config_from_json, run_stage};
+use serde_json::json;
+
+#[test]
+fn tiny_sweep_writes_tables_and_reuses() {
+    let dir = std::env::temp_dir().join(format!("calib-lbm-stage-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let store = Store::new(&dir);
+    let cfg = config_from_json(
+        &json!({
+            "preset": "test", "seed": 3, "stability": false,
+            "groups": [
+                {"name": "sc", "lattice": "sc", "phi": [0.216], "d": [6, 8], "boundary": "cli", "tol": 1e-4},
+                {"name": "bi", "lattice": "random", "phi": [0.3], "d": [5, 6], "n_spheres": 6, "size_ratio": 2.0,
+                 "realisations": 2, "tol": 1e-3}
+            ]
+        }),
+        "test",
+    )
+    .unwrap();
+    let out = run_stage(&cfg, &store, false).unwrap();
+    assert!(!out.reused);
+    let cases = Table::read_csv(&out.path.join("cases.csv")).unwrap();
+    for c in [
+        "lattice", "composition", "size_ratio", "phi", "re_target", "re", "d", "cells", "n_spheres", "realisation", "seed", "tau",
+        "collision", "boundary", "F", "K", "F_mem_over_body", "F_std", "steps", "converged", "wall_s", "cell_updates", "mlups",
+    ] {
+        assert!(cases.col(c).is_some(), "cases.csv lacks {c}");
+    }
+    assert_eq!(cases.rows(), 2 + 4);
+    let ex = Table::read_csv(&out.path.join("extrapolated.csv")).unwrap();
+    for c in ["lattice", "composition", "size_ratio", "phi", "re", "F_inf", "F_inf_err", "model", "residual", "n_d", "d_values"] {
+        assert!(ex.col(c).is_some(), "extrapolated.csv lacks {c}");
+    }
+    assert_eq!(ex.rows(), 2);
+    assert!(ex.f64s("F_inf").unwrap().iter().all(|f| f.is_finite() && *f > 1.0));
+    let sp = Table::read_csv(&out.path.join("species.csv")).unwrap();
+    for c in ["phi", "re", "size_ratio", "y_i", "Fi_over_F", "Fi_over_F_err"] {
+        assert!(sp.col(c).is_some(), "species.csv lacks {c}");
+    }
+    assert_eq!(sp.rows(), 2);
+    assert!(out.path.join("cases.parquet").exists() && out.path.join("extrapolated.parquet").exists());
+    // same config: reused without work
+    let again = run_stage(&cfg, &store, false).unwrap();
+    assert!(again.reused && again.id == out.id);
+    // bad config: unknown key and out-of-range value are bad input (exit 2)
+    let e = config_from_json(&json!({"groups": [{"name": "x", "lattice": "sc", "phi": [0.6], "d": [8]}]}), "t").unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let e = config_from_json(&json!({"groups": [], "bogus": 1}), "t").unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -519,7 +519,11 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
             }
         }
         if !converged && res.message.is_empty() {
-            res.message = format!("not converged within max_steps = {} (F = {f:.6}, Re = {re:.4})", cfg.max_steps);
+            res.message = if linear {
+                format!("not converged within max_steps = {} (F = {f:.6}, Stokes)", cfg.max_steps)
+            } else {
+                format!("not converged within max_steps = {} (F = {f:.6}, Re = {re:.4})", cfg.max_steps)
+            };
         }
     }
     Ok(res)

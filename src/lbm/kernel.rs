@@ -41,6 +41,14 @@ struct SyncPtr(*mut f64);
 unsafe impl Sync for SyncPtr {}
 unsafe impl Send for SyncPtr {}
 
+/// c_q . v for the nine positive velocities q = 1..=9 (index 0 unused),
+/// written out so that no multiplication by a zero component is executed.
+#[inline(always)]
+fn proj(v: [f64; 3]) -> [f64; 10] {
+    let [x, y, z] = v;
+    [0.0, x, y, z, x + y, x - y, x + z, x - z, y + z, y - z]
+}
+
 /// Collides one node in place (fin -> post-collision values).
 #[inline(always)]
 pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
@@ -63,10 +71,11 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
     if p.linear {
         // e+ = w rho, e- = 3 w c.j, S+ = 0, S- = 3 w c.g
         f[0] -= op * (f[0] - W[0] * rho);
+        let pj = proj([jx, jy, jz]);
+        let pg = proj(g);
         for q in 1..10 {
-            let c = C[q];
-            let cj = c[0] as f64 * jx + c[1] as f64 * jy + c[2] as f64 * jz;
-            let cg = c[0] as f64 * g[0] + c[1] as f64 * g[1] + c[2] as f64 * g[2];
+            let cj = pj[q];
+            let cg = pg[q];
             let w = W[q];
             let a = -op * (0.5 * s[q] - w * rho);
             let b = -om * (0.5 * d[q] - 3.0 * w * cj) + fm * 3.0 * w * cg;
@@ -91,13 +100,26 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
         let tr3 = (nxx + nyy + nzz) / 3.0;
         let r = 1.0 - op;
         f[0] = W[0] * rho * (1.0 - 1.5 * u2) - r * W[0] * 4.5 * tr3 - fp * 3.0 * W[0] * ug;
+        let pu = proj([ux, uy, uz]);
+        let pg = proj(g);
+        // c_q c_q : N for q = 1..=9
+        let pn = [
+            0.0,
+            nxx,
+            nyy,
+            nzz,
+            nxx + nyy + 2.0 * nxy,
+            nxx + nyy - 2.0 * nxy,
+            nxx + nzz + 2.0 * nxz,
+            nxx + nzz - 2.0 * nxz,
+            nyy + nzz + 2.0 * nyz,
+            nyy + nzz - 2.0 * nyz,
+        ];
         for q in 1..10 {
-            let c = C[q];
-            let (cx, cy, cz) = (c[0] as f64, c[1] as f64, c[2] as f64);
-            let cu = cx * ux + cy * uy + cz * uz;
-            let cg = cx * g[0] + cy * g[1] + cz * g[2];
+            let cu = pu[q];
+            let cg = pg[q];
             let w = W[q];
-            let cnc = cx * cx * nxx + cy * cy * nyy + cz * cz * nzz + 2.0 * (cx * cy * nxy + cx * cz * nxz + cy * cz * nyz);
+            let cnc = pn[q];
             let a = w * rho * (1.0 + 4.5 * cu * cu - 1.5 * u2) + r * w * 4.5 * (cnc - tr3) + fp * w * (9.0 * cu * cg - 3.0 * ug);
             let b = 0.5 * d[q] - om * (0.5 * d[q] - 3.0 * w * rho * cu) + fm * 3.0 * w * cg;
             f[q] = a + b;
@@ -111,10 +133,11 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
         let u2 = ux * ux + uy * uy + uz * uz;
         let ug = ux * g[0] + uy * g[1] + uz * g[2];
         f[0] -= op * (f[0] - W[0] * rho * (1.0 - 1.5 * u2)) + fp * 3.0 * W[0] * ug;
+        let pu = proj([ux, uy, uz]);
+        let pg = proj(g);
         for q in 1..10 {
-            let c = C[q];
-            let cu = c[0] as f64 * ux + c[1] as f64 * uy + c[2] as f64 * uz;
-            let cg = c[0] as f64 * g[0] + c[1] as f64 * g[1] + c[2] as f64 * g[2];
+            let cu = pu[q];
+            let cg = pg[q];
             let w = W[q];
             let ep = w * rho * (1.0 + 4.5 * cu * cu - 1.5 * u2);
             let em = 3.0 * w * rho * cu;

@@ -149,16 +149,154 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
     }
 }
 
+/// Lanes of the batched collision (cells x, x+1, ... of one row).
+pub const LANES: usize = 4;
+
+/// The TRT / linear collision of `collide` for LANES nodes at once, written
+/// lane-wise so that the compiler vectorises across nodes. Same arithmetic,
+/// in the same order, as `collide` (results identical to the last bit);
+/// the regularised variant falls back to `collide` per lane.
+#[inline(always)]
+pub fn collide_lanes(f: &mut [[f64; LANES]; Q], p: &KernelParams) {
+    const L: usize = LANES;
+    if p.regularized {
+        for l in 0..L {
+            let mut g = [0.0; Q];
+            for q in 0..Q {
+                g[q] = f[q][l];
+            }
+            collide(&mut g, p);
+            for q in 0..Q {
+                f[q][l] = g[q];
+            }
+        }
+        return;
+    }
+    let mut rho = f[0];
+    let mut d = [[0.0; L]; 10];
+    let mut s = [[0.0; L]; 10];
+    for q in 1..10 {
+        for l in 0..L {
+            d[q][l] = f[q][l] - f[q + 9][l];
+            s[q][l] = f[q][l] + f[q + 9][l];
+            rho[l] += s[q][l];
+        }
+    }
+    let g = p.g;
+    let mut jx = [0.0; L];
+    let mut jy = [0.0; L];
+    let mut jz = [0.0; L];
+    for l in 0..L {
+        jx[l] = d[1][l] + d[4][l] + d[5][l] + d[6][l] + d[7][l] + 0.5 * g[0];
+        jy[l] = d[2][l] + d[4][l] - d[5][l] + d[8][l] + d[9][l] + 0.5 * g[1];
+        jz[l] = d[3][l] + d[6][l] - d[7][l] + d[8][l] - d[9][l] + 0.5 * g[2];
+    }
+    let op = p.op;
+    let om = p.om;
+    let fp = 1.0 - 0.5 * op;
+    let fm = 1.0 - 0.5 * om;
+    let pg = proj(g);
+    let projl = |x: &[f64; L], y: &[f64; L], z: &[f64; L]| -> [[f64; L]; 10] {
+        let mut r = [[0.0; L]; 10];
+        for l in 0..L {
+            r[1][l] = x[l];
+            r[2][l] = y[l];
+            r[3][l] = z[l];
+            r[4][l] = x[l] + y[l];
+            r[5][l] = x[l] - y[l];
+            r[6][l] = x[l] + z[l];
+            r[7][l] = x[l] - z[l];
+            r[8][l] = y[l] + z[l];
+            r[9][l] = y[l] - z[l];
+        }
+        r
+    };
+    if p.linear {
+        for l in 0..L {
+            f[0][l] -= op * (f[0][l] - W[0] * rho[l]);
+        }
+        let pj = projl(&jx, &jy, &jz);
+        for q in 1..10 {
+            let w = W[q];
+            let cg = pg[q];
+            for l in 0..L {
+                let a = -op * (0.5 * s[q][l] - w * rho[l]);
+                let b = -om * (0.5 * d[q][l] - 3.0 * w * pj[q][l]) + fm * 3.0 * w * cg;
+                f[q][l] += a + b;
+                f[q + 9][l] += a - b;
+            }
+        }
+    } else {
+        let mut ux = [0.0; L];
+        let mut uy = [0.0; L];
+        let mut uz = [0.0; L];
+        let mut u2 = [0.0; L];
+        let mut ug = [0.0; L];
+        for l in 0..L {
+            let inv = 1.0 / rho[l];
+            ux[l] = jx[l] * inv;
+            uy[l] = jy[l] * inv;
+            uz[l] = jz[l] * inv;
+            u2[l] = ux[l] * ux[l] + uy[l] * uy[l] + uz[l] * uz[l];
+            ug[l] = ux[l] * g[0] + uy[l] * g[1] + uz[l] * g[2];
+            f[0][l] -= op * (f[0][l] - W[0] * rho[l] * (1.0 - 1.5 * u2[l])) + fp * 3.0 * W[0] * ug[l];
+        }
+        let pu = projl(&ux, &uy, &uz);
+        for q in 1..10 {
+            let w = W[q];
+            let cg = pg[q];
+            for l in 0..L {
+                let cu = pu[q][l];
+                let ep = w * rho[l] * (1.0 + 4.5 * cu * cu - 1.5 * u2[l]);
+                let em = 3.0 * w * rho[l] * cu;
+                let a = -op * (0.5 * s[q][l] - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug[l]);
+                let b = -om * (0.5 * d[q][l] - em) + fm * 3.0 * w * cg;
+                f[q][l] += a + b;
+                f[q + 9][l] += a - b;
+            }
+        }
+    }
+}
+
 /// One fused pull stream-collide sweep src -> dst over the fluid segments.
 /// `src` must hold the ghost values in the solid slots (Solver::fill_ghosts).
 pub fn stream_collide(geom: &Geometry, src: &[f64], dst: &mut [f64], p: &KernelParams) {
     let n = geom.cells();
     assert_eq!(src.len(), Q * n);
     assert_eq!(dst.len(), Q * n);
-    let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
+    let nz = geom.nz;
     let dp = SyncPtr(dst.as_mut_ptr());
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
     (0..nz).into_par_iter().for_each(|z| {
-        let dp = dp;
+        if avx2 {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU supports AVX2 (checked above)
+            unsafe {
+                slab_avx2(geom, src, dp, p, z)
+            }
+        } else {
+            slab(geom, src, dp, p, z)
+        }
+    });
+}
+
+/// `slab` compiled with AVX2 enabled (no FMA: results stay identical to the
+/// generic build and to the reference kernel).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn slab_avx2(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
+    slab(geom, src, dp, p, z)
+}
+
+/// The sweep of the fluid segments of one z slab.
+#[inline(always)]
+fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
+    let n = geom.cells();
+    let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
+    {
         let segs = &geom.segments[geom.slab_start[z]..geom.slab_start[z + 1]];
         let mut off = [0isize; Q];
         for seg in segs {
@@ -190,7 +328,25 @@ pub fn stream_collide(geom: &Geometry, src: &[f64], dst: &mut [f64], p: &KernelP
                 x0
             };
             let end = if x1 == nx { nx - 1 } else { x1 };
-            for x in start..end {
+            let mut x = start;
+            let mut fl = [[0.0f64; LANES]; Q];
+            while x + LANES <= end {
+                for q in 0..Q {
+                    for l in 0..LANES {
+                        // SAFETY: 1 <= x + l <= nx - 2, so off[q] + x + l lies in row ys, zs of plane q
+                        fl[q][l] = unsafe { *src.get_unchecked((off[q] + (x + l) as isize) as usize) };
+                    }
+                }
+                collide_lanes(&mut fl, p);
+                for q in 0..Q {
+                    for l in 0..LANES {
+                        // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
+                        unsafe { *dp.0.add(q * n + row + x + l) = fl[q][l] };
+                    }
+                }
+                x += LANES;
+            }
+            for x in x..end {
                 for q in 0..Q {
                     // SAFETY: 1 <= x <= nx - 2 here, so off[q] + x lies in row ys, zs of plane q
                     f[q] = unsafe { *src.get_unchecked((off[q] + x as isize) as usize) };
@@ -205,5 +361,5 @@ pub fn stream_collide(geom: &Geometry, src: &[f64], dst: &mut [f64], p: &KernelP
                 edge(nx - 1, &mut f);
             }
         }
-    });
+    }
 }

@@ -303,7 +303,16 @@ pub fn build_geometry(cfg: &CaseConfig) -> Result<(Geometry, f64)> {
             }
             b.iter().map(|p| [p[0] * l + s[0], p[1] * l + s[1], p[2] * l + s[2]]).collect()
         }
-        None => random_packing(&diam, l, 0.0, cfg.seed, cfg.realisation)?,
+        None => {
+            // the packing is made in unit-diameter space and scaled, so every
+            // d of one (seed, realisation) is the same configuration and the
+            // extrapolation in d removes only the discretisation error
+            let edge_u = (vol_unit / cfg.phi).cbrt();
+            let du: Vec<f64> = unit.iter().map(|(d, _)| *d).collect();
+            let pu = random_packing(&du, edge_u, 0.0, cfg.seed, cfg.realisation)?;
+            let sc = l / edge_u;
+            pu.iter().map(|p| [p[0] * sc, p[1] * sc, p[2] * sc]).collect()
+        }
     };
     let spheres: Vec<Sphere> = centres
         .iter()

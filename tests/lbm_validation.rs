@@ -118,19 +118,19 @@ fn random_stokes_within_10_percent_of_van_der_hoef() {
     assert!((e.f_inf / want - 1.0).abs() < 0.10);
 }
 
-/// Finite Re on a random array (phi 0.4, Re 100, d 12, 8 spheres; BGK +
-/// Bouzidi, the stable combination at tau close to 1/2): within 15 % of
-/// Beetstra et al. (2007).
+/// Finite Re on a random array (phi 0.2, Re 100, d 12, 8 spheres, TRT +
+/// CLI, mean interstitial lattice speed 0.05 -> tau = 0.514): within 15 %
+/// of Beetstra et al. (2007).
 #[test]
 fn random_finite_re_within_15_percent_of_beetstra() {
-    let mut c = CaseConfig::new(Lattice::Random, 0.4, 12.0, 100.0);
-    c.collision = Collision::Bgk;
-    c.boundary = Boundary::Bouzidi;
+    let mut c = CaseConfig::new(Lattice::Random, 0.2, 12.0, 100.0);
+    c.boundary = Boundary::Cli;
     c.n_spheres = 8;
+    c.u_lattice = 0.05;
     c.tol = 1e-3;
     let r = run_case(&c).unwrap();
-    let want = calib::closures::drag::beetstra2007(0.4, 100.0);
-    eprintln!("random phi 0.4 Re {:.2}: F {:?} (Beetstra {want:.3}), tau {:.4}, steps {}", r.re, r.f, r.tau, r.steps);
+    let want = calib::closures::drag::beetstra2007(0.2, 100.0);
+    eprintln!("random phi 0.2 Re {:.2}: F {:?} (Beetstra {want:.3}), tau {:.4}, steps {}", r.re, r.f, r.tau, r.steps);
     assert!(r.converged);
     assert!((r.f.unwrap() / want - 1.0).abs() < 0.15);
 }

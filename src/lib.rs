@@ -9,4 +9,5 @@ pub mod closures;
 pub mod core;
 pub mod dpm;
 pub mod fit;
+pub mod lbm;
 pub mod report;

@@ -1,6 +1,7 @@
 //! clap definitions and dispatch. Stage code never sees these types.
 pub mod closures;
 pub mod dpm;
+pub mod lbm;
 pub mod pipeline;
 
 use clap::{Parser, Subcommand};
@@ -18,6 +19,9 @@ pub enum Command {
     /// Built-in and fitted closure laws: list, evaluate, export.
     #[command(subcommand)]
     Closures(closures::ClosuresCmd),
+    /// Lattice Boltzmann drag on fixed sphere arrays
+    #[command(subcommand)]
+    Lbm(lbm::LbmCmd),
     /// DPM stage: soft-sphere solids pressure and viscosity.
     #[command(subcommand)]
     Dpm(dpm::DpmCmd),
@@ -55,6 +59,7 @@ pub fn main_entry() -> i32 {
         }
     };
     let res: anyhow::Result<i32> = match cli.cmd {
+        Command::Lbm(c) => lbm::dispatch(c),
         Command::Closures(c) => closures::dispatch(c),
         Command::Dpm(c) => dpm::dispatch(c),
         Command::Fit(a) => pipeline::fit(a),

@@ -6,3 +6,4 @@
 pub mod artifacts;
 pub mod closures;
 pub mod core;
+pub mod tfm;

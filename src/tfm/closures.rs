@@ -1,0 +1,89 @@
+//! The closure interface the two-fluid solver consumes. The solver never
+//! calls the fit code: in runs the laws come from a calib.closures/v1 file
+//! (`calib::closures::file::ClosureSet`), in unit tests from the built-in
+//! laws. Normalisations (conventions.md): drag F = F_d/(3π μ_g d U_s),
+//! Re = ρ_g d ε|u − v|/μ_g (superficial); solids pressure y with
+//! P_s = ρ_s φ θ (1 + y); viscosity μ/μ0 with μ0 = (5/(16 d²)) m √(θ/π).
+use crate::closures::{drag, rdf, solids};
+
+/// Drag, solids pressure, viscosity and (optionally) g0, as functions.
+pub trait Closures: Send + Sync {
+    /// Dimensionless drag F(φ, Re) (F normalisation, Re superficial).
+    fn drag_f(&self, phi: f64, re: f64) -> f64;
+    /// Collisional pressure factor y(φ, e): P_s = ρ_s φ θ (1 + y).
+    fn pressure_y(&self, phi: f64, e: f64) -> f64;
+    /// Shear viscosity ratio μ/μ0(φ, e).
+    fn viscosity_ratio(&self, phi: f64, e: f64) -> f64;
+    /// Radial distribution at contact, if the closure set carries one.
+    fn g0(&self, phi: f64) -> Option<f64>;
+}
+
+/// Built-in reference set for tests and benches: Wen-Yu (n = 2.65),
+/// Carnahan-Starling y with the Lun (1 + e)/2 factor, Lun 1984 viscosity
+/// (α = 1), Carnahan-Starling g0. Runs of the stage read files instead.
+#[derive(Debug, Clone, Copy)]
+pub struct BuiltinWenYu {
+    pub n: f64,
+}
+
+impl Default for BuiltinWenYu {
+    fn default() -> Self {
+        BuiltinWenYu { n: 2.65 }
+    }
+}
+
+impl Closures for BuiltinWenYu {
+    fn drag_f(&self, phi: f64, re: f64) -> f64 {
+        drag::wen_yu(phi, re, self.n)
+    }
+    fn pressure_y(&self, phi: f64, e: f64) -> f64 {
+        solids::pressure_cs(phi, e)
+    }
+    fn viscosity_ratio(&self, phi: f64, e: f64) -> f64 {
+        solids::lun1984_viscosity(phi, e, 1.0)
+    }
+    fn g0(&self, phi: f64) -> Option<f64> {
+        Some(rdf::carnahan_starling(phi))
+    }
+}
+
+/// g0 for the granular-temperature dissipation: the closure's own g0 if it
+/// has one, else inverted from the Lun form y = 2 (1 + e) φ g0 (the form of
+/// eq. 25 of seed 000), floored at 1.
+pub fn g0_or_from_y(c: &dyn Closures, phi: f64, e: f64) -> f64 {
+    if let Some(g) = c.g0(phi) {
+        return g;
+    }
+    if phi <= 1e-9 {
+        return 1.0;
+    }
+    (c.pressure_y(phi, e) / (2.0 * (1.0 + e) * phi)).max(1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn g0_inversion_recovers_carnahan_starling() {
+        struct NoG0;
+        impl Closures for NoG0 {
+            fn drag_f(&self, p: f64, r: f64) -> f64 {
+                BuiltinWenYu::default().drag_f(p, r)
+            }
+            fn pressure_y(&self, p: f64, e: f64) -> f64 {
+                solids::pressure_cs(p, e)
+            }
+            fn viscosity_ratio(&self, p: f64, e: f64) -> f64 {
+                solids::lun1984_viscosity(p, e, 1.0)
+            }
+            fn g0(&self, _: f64) -> Option<f64> {
+                None
+            }
+        }
+        for phi in [0.1, 0.3, 0.55] {
+            let g = g0_or_from_y(&NoG0, phi, 0.9);
+            assert!((g / rdf::carnahan_starling(phi) - 1.0).abs() < 1e-12);
+        }
+    }
+}

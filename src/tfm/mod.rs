@@ -1,0 +1,15 @@
+//! Two-fluid (Euler-Euler) fluidised-bed solver that consumes closure files
+//! (seed 000 §2.3-2.4, seed 001 "Two fluid simulations"). Never uses the
+//! fit code: closures come through the `Closures` trait.
+pub mod banded;
+pub mod closures;
+pub mod grid;
+pub mod physics;
+pub mod scene;
+pub mod solver;
+pub mod table;
+
+pub use closures::{BuiltinWenYu, Closures};
+pub use grid::Grid;
+pub use physics::{Friction, Phys};
+pub use solver::{Limiter, Numerics, Solver, State};

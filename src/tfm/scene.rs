@@ -1,0 +1,379 @@
+//! Scenes: bed geometry, initial state and inflow, and the single-case
+//! runner that samples time series, frames and summary statistics.
+use super::closures::Closures;
+use super::grid::{FaceKind, Grid};
+use super::physics::{Friction, Phys};
+use super::solver::{Numerics, Solver};
+use crate::core::{CalibError, Range, Result, check_range};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+/// Named scenes.
+pub const SCENES: &[&str] = &["settled-bed", "umf", "bubbling", "geldart-a", "packed", "density-ratio", "zero-inflow"];
+
+/// A central jet in the distributor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Jet {
+    /// Jet width (m), centred.
+    pub width: f64,
+    /// Superficial gas velocity in the jet (m/s); the rest of the
+    /// distributor keeps the bed's `u`.
+    pub u: f64,
+}
+
+/// Everything that defines one bed run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BedSpec {
+    pub scene: String,
+    /// Bed width and column height (m).
+    pub width: f64,
+    pub height: f64,
+    pub nx: usize,
+    pub nz: usize,
+    /// Initial fill height (m) and solids fraction.
+    pub fill_height: f64,
+    pub phi0: f64,
+    /// Inlet superficial gas velocity (m/s).
+    pub u: f64,
+    pub jet: Option<Jet>,
+    /// Simulated time (s) and the start of the averaging window (s).
+    pub t_end: f64,
+    pub t_avg: f64,
+    /// Sampling interval of the time series and of the frames (s).
+    pub sample_dt: f64,
+    pub frame_dt: f64,
+    /// Distributor area per orifice for Darton (m²).
+    pub darton_a0: f64,
+    pub phys: Phys,
+    pub num: Numerics,
+}
+
+impl BedSpec {
+    /// The defaults of a named scene (the Geldart B bed unless
+    /// the scene changes it).
+    pub fn scene(name: &str) -> Result<BedSpec> {
+        let base = BedSpec {
+            scene: name.to_string(),
+            width: 0.2,
+            height: 1.0,
+            nx: 20,
+            nz: 100,
+            fill_height: 0.5,
+            phi0: 0.58,
+            u: 0.25,
+            jet: None,
+            t_end: 2.0,
+            t_avg: 0.5,
+            sample_dt: 0.005,
+            frame_dt: 0.1,
+            darton_a0: 0.0,
+            phys: Phys::geldart_b(),
+            num: Numerics::default(),
+        };
+        let mut b = base;
+        match name {
+            "bubbling" => {}
+            "settled-bed" => {
+                b.u = 0.0;
+                b.nx = 4;
+                b.nz = 80;
+                b.height = 0.8;
+                b.t_end = 1.0;
+                b.t_avg = 0.5;
+                b.frame_dt = 0.5;
+            }
+            "umf" => {
+                // a short bed with a stiff, narrow packing law so that φ_mf is well defined
+                b.nx = 4;
+                b.nz = 30;
+                b.width = 0.1;
+                b.height = 0.3;
+                b.fill_height = 0.2;
+                b.phi0 = 0.58;
+                b.t_end = 1.0;
+                b.t_avg = 0.6;
+                b.frame_dt = 1.0;
+                b.phys.phi_max = 0.6;
+                b.phys.friction = Some(Friction { fr: 0.05, phi_min: 0.575, n: 2.0, p: 5.0 });
+            }
+            "geldart-a" => {
+                b.phys.d = 75e-6;
+                b.phys.rho_s = 1500.0;
+                b.u = 0.02;
+                b.t_end = 1.0;
+                b.t_avg = 0.3;
+            }
+            "packed" => {
+                b.phi0 = 0.62;
+                b.t_end = 1.0;
+                b.t_avg = 0.3;
+            }
+            "density-ratio" => {
+                // steel shot in air: ρ_s/ρ_g ≈ 6500
+                b.phys.rho_s = 7800.0;
+                b.phys.d = 500e-6;
+                b.u = 0.6;
+                b.t_end = 1.0;
+                b.t_avg = 0.3;
+            }
+            "zero-inflow" => {
+                b.u = 0.0;
+                b.t_end = 1.0;
+                b.t_avg = 0.3;
+            }
+            _ => return Err(CalibError::invalid("scene", name, SCENES.join("|"))),
+        }
+        Ok(b)
+    }
+
+    /// Range checks (one line naming field, value and range on failure).
+    pub fn validate(&self) -> Result<()> {
+        check_range("width", self.width, Range::open(0.0, 100.0))?;
+        check_range("height", self.height, Range::open(0.0, 100.0))?;
+        check_range("nx", self.nx as f64, Range::closed(1.0, 2000.0))?;
+        check_range("nz", self.nz as f64, Range::closed(2.0, 4000.0))?;
+        check_range("fill_height", self.fill_height, Range::open_closed(0.0, self.height))?;
+        check_range("phi0", self.phi0, Range::open(0.0, self.phys.phi_max))?;
+        check_range("u", self.u, Range::closed(0.0, 50.0))?;
+        check_range("time", self.t_end, Range::open_closed(0.0, 1e4))?;
+        check_range("e", self.phys.e, Range::closed(0.0, 1.0))?;
+        check_range("d", self.phys.d, Range::open(0.0, 0.1))?;
+        check_range("rho_s", self.phys.rho_s, Range::open(0.0, 1e5))?;
+        check_range("rho_g", self.phys.rho_g, Range::open(0.0, self.phys.rho_s))?;
+        check_range("mu_g", self.phys.mu_g, Range::open(0.0, 1.0))?;
+        check_range("phi_max", self.phys.phi_max, Range::open(0.3, 0.74))?;
+        check_range("cfl", self.num.cfl, Range::open_closed(0.0, 0.5))?;
+        check_range("sample_dt", self.sample_dt, Range::open(0.0, f64::INFINITY))?;
+        check_range("frame_dt", self.frame_dt, Range::open(0.0, f64::INFINITY))?;
+        if let Some(j) = self.jet {
+            check_range("jet.width", j.width, Range::open_closed(0.0, self.width))?;
+            check_range("jet.u", j.u, Range::closed(0.0, 200.0))?;
+        }
+        if let Some(f) = self.phys.friction {
+            check_range("friction.phi_min", f.phi_min, Range::open(0.0, self.phys.phi_max))?;
+        }
+        Ok(())
+    }
+
+    /// The grid of this bed.
+    pub fn grid(&self) -> Grid {
+        Grid::new_2d(self.nx, self.nz, self.width, self.height)
+    }
+
+    /// Initial φ: phi0 below fill_height (the cell cut by the fill line
+    /// gets its volume share), zero above.
+    pub fn initial_phi(&self, g: &Grid) -> Vec<f64> {
+        let mut phi = vec![0.0; g.ncells()];
+        for k in 0..g.n[2] {
+            let z0 = k as f64 * g.h[2];
+            let frac = ((self.fill_height - z0) / g.h[2]).clamp(0.0, 1.0);
+            for i in 0..g.n[0] {
+                phi[g.cell(i, 0, k)] = self.phi0 * frac;
+            }
+        }
+        phi
+    }
+
+    /// Superficial inflow at the bottom faces (uniform, or a central jet).
+    pub fn inflow(&self, g: &Grid) -> Vec<f64> {
+        g.faces[2]
+            .iter()
+            .map(|f| {
+                if f.kind != FaceKind::Inlet {
+                    return 0.0;
+                }
+                let x = g.xc(f.ijk[0]);
+                match self.jet {
+                    Some(j) if (x - 0.5 * self.width).abs() < 0.5 * j.width => j.u,
+                    _ => self.u,
+                }
+            })
+            .collect()
+    }
+}
+
+/// One sample of the time series.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    pub t: f64,
+    pub dt: f64,
+    pub pressure_drop: f64,
+    pub gas_pressure_drop: f64,
+    pub bed_height: f64,
+    pub phi_min: f64,
+    pub phi_max: f64,
+    pub solids_rel_error: f64,
+    pub theta_mean: f64,
+}
+
+/// A φ snapshot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub t: f64,
+    pub phi: Vec<f64>,
+}
+
+/// The outcome of one bed run.
+#[derive(Debug, Clone)]
+pub struct CaseRun {
+    pub spec: BedSpec,
+    pub samples: Vec<Sample>,
+    pub frames: Vec<Frame>,
+    pub simulated_s: f64,
+    pub pressure_drop: f64,
+    pub gas_pressure_drop: f64,
+    pub pressure_drop_std: f64,
+    pub bed_weight_pressure: f64,
+    pub solids_mass_rel_error: f64,
+    pub phi_min: f64,
+    pub phi_max: f64,
+    pub converged: bool,
+    pub failure: Option<String>,
+    pub steps: u64,
+    pub retries: u64,
+    pub wall_s: f64,
+    pub cell_steps_per_s: f64,
+    pub bed_height_mean: f64,
+    pub mean_layer_phi: Vec<f64>,
+    /// The final (or last accepted, on failure) φ, p and θ.
+    pub final_phi: Vec<f64>,
+    pub final_p: Vec<f64>,
+    pub final_theta: Vec<f64>,
+    pub final_k: Vec<f64>,
+    pub final_slip: Vec<f64>,
+    pub visc_capped: u64,
+}
+
+/// Runs one bed. A run that stops early (dt below dt_min) returns
+/// `converged: false`, the failure message and the last accepted state.
+pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
+    spec.validate()?;
+    let g = spec.grid();
+    let phi0 = spec.initial_phi(&g);
+    let inflow = spec.inflow(&g);
+    let ncells = g.ncells();
+    let mut sv = Solver::new(g, spec.phys, spec.num, closures, phi0, inflow)?;
+    let v0 = sv.solids_volume();
+    let t0 = std::time::Instant::now();
+    let mut samples = Vec::new();
+    let mut frames = vec![Frame { t: 0.0, phi: sv.state.phi.clone() }];
+    let (mut next_sample, mut next_frame) = (0.0f64, spec.frame_dt);
+    let (mut gmin, mut gmax, mut gerr) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    let mut failure = None;
+    let mut layer_acc = vec![0.0; spec.nz];
+    let mut layer_n = 0usize;
+    while sv.state.t < spec.t_end - 1e-12 {
+        // land exactly on sample times
+        let target = next_sample.min(spec.t_end);
+        if sv.state.t < target - 1e-12 {
+            if let Err(e) = sv.run_until(target) {
+                failure = Some(e.to_string());
+                break;
+            }
+        }
+        let s = &sv.state;
+        let (pmin, pmax) = s.phi.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
+        gmin = gmin.min(pmin);
+        gmax = gmax.max(pmax);
+        let err = (sv.solids_volume() - v0).abs() / v0;
+        gerr = gerr.max(err);
+        let (tot, gas) = sv.pressure_drops();
+        let theta_mean = s.theta.iter().zip(&s.phi).map(|(t, p)| t * p).sum::<f64>() / s.phi.iter().sum::<f64>().max(1e-300);
+        samples.push(Sample {
+            t: s.t,
+            dt: sv.dt,
+            pressure_drop: tot,
+            gas_pressure_drop: gas,
+            bed_height: sv.bed_height(0.1),
+            phi_min: pmin,
+            phi_max: pmax,
+            solids_rel_error: err,
+            theta_mean,
+        });
+        if s.t >= spec.t_avg - 1e-12 {
+            for (acc, v) in layer_acc.iter_mut().zip(sv.layer_phi()) {
+                *acc += v;
+            }
+            layer_n += 1;
+        }
+        if s.t >= next_frame - 1e-9 {
+            frames.push(Frame { t: s.t, phi: s.phi.clone() });
+            next_frame += spec.frame_dt;
+        }
+        next_sample += spec.sample_dt;
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    let avg: Vec<&Sample> = samples.iter().filter(|s| s.t >= spec.t_avg - 1e-12).collect();
+    let n = avg.len().max(1) as f64;
+    let dp = avg.iter().map(|s| s.pressure_drop).sum::<f64>() / n;
+    let dpg = avg.iter().map(|s| s.gas_pressure_drop).sum::<f64>() / n;
+    let dp_std = (avg.iter().map(|s| (s.gas_pressure_drop - dpg).powi(2)).sum::<f64>() / n).sqrt();
+    let hb = avg.iter().map(|s| s.bed_height).sum::<f64>() / n;
+    let st = &sv.state;
+    let g = &sv.grid;
+    let final_slip: Vec<f64> = (0..ncells)
+        .map(|c| {
+            let (lo, hi) = g.cell_faces[2][c];
+            0.5 * (st.ug[2][lo] + st.ug[2][hi] - st.us[2][lo] - st.us[2][hi])
+        })
+        .collect();
+    Ok(CaseRun {
+        spec: spec.clone(),
+        simulated_s: st.t,
+        pressure_drop: dp,
+        gas_pressure_drop: dpg,
+        pressure_drop_std: dp_std,
+        bed_weight_pressure: (spec.phys.rho_s - spec.phys.rho_g) * spec.phys.g * v0 / g.area_z(),
+        solids_mass_rel_error: gerr,
+        phi_min: gmin,
+        phi_max: gmax,
+        converged: failure.is_none() && avg.len() > 0,
+        failure,
+        steps: sv.steps,
+        retries: sv.retries,
+        wall_s,
+        cell_steps_per_s: (sv.steps as f64 * ncells as f64) / wall_s.max(1e-9),
+        bed_height_mean: hb,
+        mean_layer_phi: layer_acc.iter().map(|v| v / layer_n.max(1) as f64).collect(),
+        final_phi: st.phi.clone(),
+        final_p: st.p.clone(),
+        final_theta: st.theta.clone(),
+        final_k: sv.k_cells().to_vec(),
+        final_slip,
+        visc_capped: sv.visc_capped,
+        samples,
+        frames,
+    })
+}
+
+impl CaseRun {
+    /// The single-case JSON of interfaces.md plus diagnostics.
+    pub fn summary_json(&self) -> Value {
+        json!({
+            "scene": self.spec.scene,
+            "simulated_s": self.simulated_s,
+            "pressure_drop": self.pressure_drop,
+            "gas_pressure_drop": self.gas_pressure_drop,
+            "pressure_drop_std": self.pressure_drop_std,
+            "bed_weight_pressure": self.bed_weight_pressure,
+            "solids_mass_rel_error": self.solids_mass_rel_error,
+            "phi_min": self.phi_min,
+            "phi_max": self.phi_max,
+            "converged": self.converged,
+            "failure": self.failure,
+            "steps": self.steps,
+            "retries": self.retries,
+            "wall_s": self.wall_s,
+            "cell_steps_per_s": self.cell_steps_per_s,
+            "simulated_s_per_wall_s": self.simulated_s / self.wall_s.max(1e-9),
+            "bed_height_mean": self.bed_height_mean,
+            "bed_expansion": self.bed_height_mean / self.spec.fill_height,
+            "u": self.spec.u,
+            "cells": format!("{}x{}", self.spec.nx, self.spec.nz),
+            "e": self.spec.phys.e,
+            "visc_capped_face_steps": self.visc_capped,
+        })
+    }
+}

@@ -57,6 +57,14 @@ impl BandedSpd {
                 }
             }
         }
+        self.solve_factored(b);
+        true
+    }
+
+    /// Solves with the factor left by a successful [`Self::factor_solve`].
+    pub fn solve_factored(&self, b: &mut [f64]) {
+        let (n, bw) = (self.n, self.bw);
+        let w = bw + 1;
         // forward: L y = b
         for i in 0..n {
             let mut s = b[i];
@@ -73,7 +81,6 @@ impl BandedSpd {
             }
             b[i] = s / self.a[i * w];
         }
-        true
     }
 }
 

@@ -4,6 +4,7 @@ use super::closures::Closures;
 use super::grid::{FaceKind, Grid};
 use super::physics::{Friction, Phys};
 use super::solver::{Numerics, Solver};
+use crate::core::rng::{seeded, uniform};
 use crate::core::{CalibError, Range, Result, check_range};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -46,6 +47,11 @@ pub struct BedSpec {
     pub frame_dt: f64,
     /// Distributor area per orifice for Darton (m²).
     pub darton_a0: f64,
+    /// Relative amplitude of the seeded perturbation of the initial φ and
+    /// of the inflow per bottom face (breaks the lateral symmetry that a
+    /// uniform bed and distributor would otherwise keep forever).
+    pub perturbation: f64,
+    pub seed: u64,
     pub phys: Phys,
     pub num: Numerics,
 }
@@ -69,6 +75,8 @@ impl BedSpec {
             sample_dt: 0.005,
             frame_dt: 0.1,
             darton_a0: 0.0,
+            perturbation: 0.02,
+            seed: 1,
             phys: Phys::geldart_b(),
             num: Numerics::default(),
         };
@@ -77,6 +85,7 @@ impl BedSpec {
             "bubbling" => {}
             "settled-bed" => {
                 b.u = 0.0;
+                b.perturbation = 0.0;
                 b.nx = 4;
                 b.nz = 80;
                 b.height = 0.8;
@@ -145,6 +154,7 @@ impl BedSpec {
         check_range("mu_g", self.phys.mu_g, Range::open(0.0, 1.0))?;
         check_range("phi_max", self.phys.phi_max, Range::open(0.3, 0.74))?;
         check_range("cfl", self.num.cfl, Range::open_closed(0.0, 0.5))?;
+        check_range("perturbation", self.perturbation, Range::closed(0.0, 0.2))?;
         check_range("sample_dt", self.sample_dt, Range::open(0.0, f64::INFINITY))?;
         check_range("frame_dt", self.frame_dt, Range::open(0.0, f64::INFINITY))?;
         if let Some(j) = self.jet {
@@ -173,24 +183,49 @@ impl BedSpec {
                 phi[g.cell(i, 0, k)] = self.phi0 * frac;
             }
         }
+        let mut rng = seeded(self.seed, 1);
+        for p in phi.iter_mut() {
+            let r = 2.0 * uniform(&mut rng) - 1.0;
+            *p *= 1.0 + self.perturbation * r;
+            *p = p.min(self.phys.phi_max - 1e-3);
+        }
         phi
     }
 
     /// Superficial inflow at the bottom faces (uniform, or a central jet).
     pub fn inflow(&self, g: &Grid) -> Vec<f64> {
-        g.faces[2]
+        let mut rng = seeded(self.seed, 2);
+        let mut v: Vec<f64> = g.faces[2]
             .iter()
             .map(|f| {
                 if f.kind != FaceKind::Inlet {
                     return 0.0;
                 }
                 let x = g.xc(f.ijk[0]);
+                let base = match self.jet {
+                    Some(j) if (x - 0.5 * self.width).abs() < 0.5 * j.width => j.u,
+                    _ => self.u,
+                };
+                base * (1.0 + self.perturbation * (2.0 * uniform(&mut rng) - 1.0))
+            })
+            .collect();
+        // keep the mean inflow exactly at its nominal value
+        let target: f64 = g.faces[2]
+            .iter()
+            .filter(|f| f.kind == FaceKind::Inlet)
+            .map(|f| {
+                let x = g.xc(f.ijk[0]);
                 match self.jet {
                     Some(j) if (x - 0.5 * self.width).abs() < 0.5 * j.width => j.u,
                     _ => self.u,
                 }
             })
-            .collect()
+            .sum();
+        let got: f64 = v.iter().sum();
+        if got > 0.0 {
+            v.iter_mut().for_each(|x| *x *= target / got);
+        }
+        v
     }
 }
 

@@ -118,6 +118,8 @@ struct FaceScratch {
     jv: Vec<f64>,
     dcoef: Vec<f64>,
     jflux: Vec<f64>,
+    gam: Vec<f64>,
+    tcoef: Vec<f64>,
     ag: Vec<f64>,
     as_: Vec<f64>,
 }
@@ -150,6 +152,8 @@ pub struct Solver<'a> {
     phi_star_out: Vec<f64>,
     rhs: Vec<f64>,
     mat: BandedSpd,
+    pmat: BandedSpd,
+    hidden: Vec<f64>,
     /// Current (next) time step.
     pub dt: f64,
     pub steps: u64,
@@ -198,12 +202,15 @@ impl<'a> Solver<'a> {
                 jv: z.clone(),
                 dcoef: z.clone(),
                 jflux: z.clone(),
+                gam: z.clone(),
+                tcoef: z.clone(),
                 ag: z.clone(),
                 as_: z,
             };
         }
         let table = SolidsTable::new(closures, ph.e, ph.phi_max);
         let mat = BandedSpd::new(nc, grid.bandwidth());
+        let pmat = mat.clone();
         Ok(Solver {
             backup: state.clone(),
             state,
@@ -215,6 +222,8 @@ impl<'a> Solver<'a> {
             phi_star_out: vec![0.0; nc],
             rhs: vec![0.0; nc],
             mat,
+            pmat,
+            hidden: vec![0.0; nc],
             dt: num.dt_init,
             grid,
             ph,
@@ -461,6 +470,7 @@ impl<'a> Solver<'a> {
                         let pt = fsa.phi_t[fi];
                         let et = 1.0 - pt;
                         let gam = (et * bg + pt * (ag + bg)) / (et * c1 + pt * c2);
+                        fsa.gam[fi] = gam;
                         fsa.jv[fi] = ((ag + bg) - gam * c2) / det;
                         fsa.ju[fi] = (bg - gam * c1) / det;
                     }
@@ -504,12 +514,12 @@ impl<'a> Solver<'a> {
     fn pressure_correction(&mut self) -> std::result::Result<(), Reject> {
         let g = &self.grid;
         let s = &mut self.state;
-        self.mat.clear();
+        self.pmat.clear();
         self.rhs.iter_mut().for_each(|x| *x = 0.0);
         for &a in &g.axes {
             let h = g.h[a];
-            let fsa = &self.fs[a];
             for (fi, f) in g.faces[a].iter().enumerate() {
+                let fsa = &self.fs[a];
                 let pt = fsa.phi_t[fi];
                 let flux = (1.0 - pt) * s.ug[a][fi] + pt * s.us[a][fi];
                 if f.lo != NONE {
@@ -519,19 +529,20 @@ impl<'a> Solver<'a> {
                     self.rhs[f.hi] += flux / h;
                 }
                 let tcoef = (1.0 - pt) * fsa.cu[fi] + pt * fsa.cv[fi];
+                self.fs[a].tcoef[fi] = tcoef;
                 match f.kind {
                     FaceKind::Interior => {
                         let c = tcoef / (h * h);
-                        self.mat.add(f.lo, f.lo, c);
-                        self.mat.add(f.hi, f.hi, c);
-                        self.mat.add(f.hi, f.lo, -c);
+                        self.pmat.add(f.lo, f.lo, c);
+                        self.pmat.add(f.hi, f.hi, c);
+                        self.pmat.add(f.hi, f.lo, -c);
                     }
-                    FaceKind::Outlet => self.mat.add(f.lo, f.lo, 2.0 * tcoef / (h * h)),
+                    FaceKind::Outlet => self.pmat.add(f.lo, f.lo, 2.0 * tcoef / (h * h)),
                     _ => {}
                 }
             }
         }
-        if !self.mat.factor_solve(&mut self.rhs) {
+        if !self.pmat.factor_solve(&mut self.rhs) {
             return Err(Reject::Solver("pressure matrix not positive definite"));
         }
         let pc = &self.rhs;
@@ -609,10 +620,16 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// Implicit solids-fraction correction through K = dP_s/dφ.
+    /// Implicit solids-fraction correction through K = dP_s/dφ, written for
+    /// the solids-pressure increment π = K δ (δ = φⁿ⁺¹ − φⁿ) so that the
+    /// force −∇π is a gradient (momentum conserving):
+    /// (diag(1/K) + dt A) π = φ* − φⁿ on cells with K > 0 (π = 0 elsewhere),
+    /// A = −∇·(D ∇), D = (φ_t/φ_a) × (solids-velocity response to a
+    /// solids-only force at fixed mixture flux). SPD.
     fn packing_correction(&mut self, dt: f64) -> std::result::Result<(), Reject> {
         let g = &self.grid;
         self.mat.clear();
+        self.hidden.iter_mut().for_each(|x| *x = 0.0);
         let mut any = false;
         for &a in &g.axes {
             let h = g.h[a];
@@ -622,16 +639,22 @@ impl<'a> Solver<'a> {
                     fsa.dcoef[fi] = 0.0;
                     continue;
                 }
-                let kf = 0.5 * (self.k_c[f.lo] + self.k_c[f.hi]);
+                let (al, ah) = (self.k_c[f.lo] > 0.0, self.k_c[f.hi] > 0.0);
                 let ratio = fsa.phi_t[fi] / fsa.phi_a[fi].max(PHI_FLOOR);
-                let d = (ratio * fsa.jv[fi] * kf).max(0.0);
-                fsa.dcoef[fi] = d;
-                if d > 0.0 {
+                let d = (ratio * fsa.jv[fi]).max(0.0);
+                fsa.dcoef[fi] = if al || ah { d } else { 0.0 };
+                if d > 0.0 && (al || ah) {
                     any = true;
                     let c = dt * d / (h * h);
-                    self.mat.add(f.lo, f.lo, c);
-                    self.mat.add(f.hi, f.hi, c);
-                    self.mat.add(f.hi, f.lo, -c);
+                    if al {
+                        self.mat.add(f.lo, f.lo, c);
+                    }
+                    if ah {
+                        self.mat.add(f.hi, f.hi, c);
+                    }
+                    if al && ah {
+                        self.mat.add(f.hi, f.lo, -c);
+                    }
                 }
             }
         }
@@ -641,14 +664,20 @@ impl<'a> Solver<'a> {
             return Ok(());
         }
         for c in 0..g.ncells() {
-            self.mat.add(c, c, 1.0);
-            self.rhs[c] = self.phi_star[c] - s.phi[c];
+            let k = self.k_c[c];
+            if k > 0.0 {
+                self.mat.add(c, c, 1.0 / k);
+                self.rhs[c] = self.phi_star[c] - s.phi[c];
+            } else {
+                self.mat.add(c, c, 1.0);
+                self.rhs[c] = 0.0;
+            }
         }
         if !self.mat.factor_solve(&mut self.rhs) {
-            return Err(Reject::Solver("solids-fraction matrix not positive definite"));
+            return Err(Reject::Solver("solids-pressure matrix not positive definite"));
         }
-        let delta = &self.rhs;
-        // J = −D ∇δ; outgoing fluxes of a cell are scaled so that no cell
+        let pi = &self.rhs;
+        // J = −D ∇π; outgoing fluxes of a cell are scaled so that no cell
         // empties below zero (a flux limiter: conservation is untouched)
         let out = &mut self.phi_star_out;
         out.iter_mut().for_each(|x| *x = 0.0);
@@ -661,7 +690,7 @@ impl<'a> Solver<'a> {
                     fsa.jflux[fi] = 0.0;
                     continue;
                 }
-                let j = -d * (delta[f.hi] - delta[f.lo]) / h;
+                let j = -d * (pi[f.hi] - pi[f.lo]) / h;
                 fsa.jflux[fi] = j;
                 if j > 0.0 {
                     out[f.lo] += dt * j / h;
@@ -681,17 +710,26 @@ impl<'a> Solver<'a> {
                 if fsa.dcoef[fi] == 0.0 {
                     continue;
                 }
-                let mut j = fsa.jflux[fi];
-                let scale = if j > 0.0 { out[f.lo] } else { out[f.hi] };
-                j *= scale;
+                let scale = if fsa.jflux[fi] > 0.0 { out[f.lo] } else { out[f.hi] };
+                let j = fsa.jflux[fi] * scale;
                 s.phi[f.lo] -= dt * j / h;
                 s.phi[f.hi] += dt * j / h;
-                let kf = 0.5 * (self.k_c[f.lo] + self.k_c[f.hi]);
-                let grad = (delta[f.hi] - delta[f.lo]) / h;
-                let force = -scale * kf * grad / fsa.phi_a[fi].max(PHI_FLOOR);
+                let force = -scale * (pi[f.hi] - pi[f.lo]) / h / fsa.phi_a[fi].max(PHI_FLOOR);
                 s.us[a][fi] += fsa.jv[fi] * force;
                 s.ug[a][fi] += fsa.ju[fi] * force;
+                // the gas-pressure gradient that held the mixture flux fixed
+                let tg = fsa.tcoef[fi] * fsa.gam[fi] * force / h;
+                self.hidden[f.lo] += tg;
+                self.hidden[f.hi] -= tg;
             }
+        }
+        for (ps, d) in s.ps.iter_mut().zip(pi.iter()) {
+            *ps += d;
+        }
+        // record that gas pressure: A p_h = −∇·(T g_p) with the factored pressure matrix
+        self.pmat.solve_factored(&mut self.hidden);
+        for (p, d) in s.p.iter_mut().zip(&self.hidden) {
+            *p += d;
         }
         Ok(())
     }

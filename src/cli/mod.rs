@@ -1,6 +1,7 @@
 //! clap definitions and dispatch. Stage code never sees these types.
 pub mod closures;
 pub mod pipeline;
+pub mod tfm;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +24,9 @@ pub enum Command {
     Report(pipeline::ReportArgs),
     /// Every stage in order with one preset (quick, standard, full).
     Calibrate(pipeline::CalibrateArgs),
+    /// Two-fluid fluidised bed on a closure file: case, umf, run, bench.
+    #[command(subcommand)]
+    Tfm(tfm::TfmCmd),
 }
 
 /// Prints exactly one JSON object on stdout.
@@ -55,6 +59,7 @@ pub fn main_entry() -> i32 {
         Command::Fit(a) => pipeline::fit(a),
         Command::Report(a) => pipeline::report(a),
         Command::Calibrate(a) => pipeline::calibrate(a),
+        Command::Tfm(c) => tfm::dispatch(c),
     };
     match res {
         Ok(code) => code,

@@ -4,7 +4,10 @@
 //! laws. Normalisations (conventions.md): drag F = F_d/(3π μ_g d U_s),
 //! Re = ρ_g d ε|u − v|/μ_g (superficial); solids pressure y with
 //! P_s = ρ_s φ θ (1 + y); viscosity μ/μ0 with μ0 = (5/(16 d²)) m √(θ/π).
+use crate::closures::file::ClosureSet;
 use crate::closures::{drag, rdf, solids};
+use crate::core::{CalibError, Result};
+use std::path::Path;
 
 /// Drag, solids pressure, viscosity and (optionally) g0, as functions.
 pub trait Closures: Send + Sync {
@@ -45,6 +48,51 @@ impl Closures for BuiltinWenYu {
     fn g0(&self, phi: f64) -> Option<f64> {
         Some(rdf::carnahan_starling(phi))
     }
+}
+
+impl Closures for ClosureSet {
+    fn drag_f(&self, phi: f64, re: f64) -> f64 {
+        ClosureSet::drag_f(self, phi, re)
+    }
+    fn pressure_y(&self, phi: f64, e: f64) -> f64 {
+        ClosureSet::pressure_y(self, phi, e)
+    }
+    fn viscosity_ratio(&self, phi: f64, e: f64) -> f64 {
+        ClosureSet::viscosity_ratio(self, phi, e)
+    }
+    fn g0(&self, phi: f64) -> Option<f64> {
+        ClosureSet::g0(self, phi)
+    }
+}
+
+/// The sections the two-fluid model needs from a closure file.
+pub const REQUIRED_SECTIONS: &[&str] = &["drag", "solids_pressure", "solids_viscosity"];
+
+/// Loads a calib.closures/v1 file for the two-fluid model: the reader
+/// verifies schema and check values; this adds the required sections and
+/// finite, positive values over the range the bed visits (φ ≤ phi_max,
+/// Re ≤ 1000). Every failure names the file and what is missing or wrong
+/// (exit 2).
+pub fn load_closures(path: &Path, phi_max: f64, e: f64) -> Result<ClosureSet> {
+    let cs = ClosureSet::load(path)?;
+    cs.require(REQUIRED_SECTIONS)?;
+    for &phi in &[0.0, 0.1, 0.3, 0.5, phi_max - 1e-3] {
+        for &re in &[0.0, 1.0, 100.0, 1000.0] {
+            let f = cs.drag_f(phi, re);
+            if !(f.is_finite() && f > 0.0) {
+                return Err(CalibError::bad_file(path.display(), format!("drag F({phi}, {re}) = {f}: must be finite and > 0")));
+            }
+        }
+        let y = cs.pressure_y(phi.max(1e-6), e);
+        let r = cs.viscosity_ratio(phi.max(1e-6), e);
+        if !(y.is_finite() && y >= 0.0) {
+            return Err(CalibError::bad_file(path.display(), format!("solids_pressure y({phi}, {e}) = {y}: must be finite and >= 0")));
+        }
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CalibError::bad_file(path.display(), format!("solids_viscosity mu/mu0({phi}, {e}) = {r}: must be finite and > 0")));
+        }
+    }
+    Ok(cs)
 }
 
 /// g0 for the granular-temperature dissipation: the closure's own g0 if it

@@ -1,13 +1,17 @@
 //! Two-fluid (Euler-Euler) fluidised-bed solver that consumes closure files
 //! (seed 000 §2.3-2.4, seed 001 "Two fluid simulations"). Never uses the
 //! fit code: closures come through the `Closures` trait.
+pub mod analysis;
 pub mod banded;
 pub mod closures;
+pub mod frames;
 pub mod grid;
 pub mod physics;
 pub mod scene;
 pub mod solver;
+pub mod stage;
 pub mod table;
+pub mod umf;
 
 pub use closures::{BuiltinWenYu, Closures};
 pub use grid::Grid;

@@ -1,6 +1,8 @@
 //! Scenes: bed geometry, initial state and inflow, and the single-case
 //! runner that samples time series, frames and summary statistics.
+use super::analysis::{Bubble, BubbleBin, WellPosedness, bubble_bins, find_bubbles, well_posedness};
 use super::closures::Closures;
+use super::physics::umf_closed_form;
 use super::grid::{FaceKind, Grid};
 use super::physics::{Friction, Phys};
 use super::solver::{Numerics, Solver};
@@ -104,8 +106,8 @@ impl BedSpec {
                 b.t_end = 1.0;
                 b.t_avg = 0.6;
                 b.frame_dt = 1.0;
-                b.phys.phi_max = 0.6;
-                b.phys.friction = Some(Friction { fr: 0.05, phi_min: 0.575, n: 2.0, p: 5.0 });
+                b.phys.phi_max = 0.61;
+                b.phys.friction = Some(Friction { fr: 0.05, phi_min: 0.57, n: 2.0, p: 5.0 });
             }
             "geldart-a" => {
                 b.phys.d = 75e-6;
@@ -279,7 +281,16 @@ pub struct CaseRun {
     pub final_k: Vec<f64>,
     pub final_slip: Vec<f64>,
     pub visc_capped: u64,
+    /// Bubbles detected every fourth sample after t_avg.
+    pub bubbles: Vec<Bubble>,
+    /// Closed-form u_mf of the closure set at φ0 (for Darton).
+    pub umf_theory: f64,
+    pub well_posedness: WellPosedness,
 }
+
+/// Void threshold for bubbles (φ below it) and their minimum size.
+pub const BUBBLE_PHI: f64 = 0.2;
+pub const BUBBLE_MIN_CELLS: usize = 2;
 
 /// Runs one bed. A run that stops early (dt below dt_min) returns
 /// `converged: false`, the failure message and the last accepted state.
@@ -299,6 +310,7 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
     let mut failure = None;
     let mut layer_acc = vec![0.0; spec.nz];
     let mut layer_n = 0usize;
+    let mut bubbles = Vec::new();
     while sv.state.t < spec.t_end - 1e-12 {
         // land exactly on sample times
         let target = next_sample.min(spec.t_end);
@@ -331,6 +343,9 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
             for (acc, v) in layer_acc.iter_mut().zip(sv.layer_phi()) {
                 *acc += v;
             }
+            if layer_n % 4 == 0 {
+                bubbles.extend(find_bubbles(&sv.grid, &s.phi, BUBBLE_PHI, BUBBLE_MIN_CELLS));
+            }
             layer_n += 1;
         }
         if s.t >= next_frame - 1e-9 {
@@ -354,7 +369,18 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
             0.5 * (st.ug[2][lo] + st.ug[2][hi] - st.us[2][lo] - st.us[2][hi])
         })
         .collect();
+    let cz = |w: &[Vec<f64>; 3], c: usize| {
+        let (lo, hi) = g.cell_faces[2][c];
+        0.5 * (w[2][lo] + w[2][hi])
+    };
+    let ucell: Vec<f64> = (0..ncells).map(|c| cz(&st.ug, c)).collect();
+    let vcell: Vec<f64> = (0..ncells).map(|c| cz(&st.us, c)).collect();
+    let wp = well_posedness(spec.phys.rho_g, spec.phys.rho_s, &st.phi, &ucell, &vcell, sv.k_cells());
+    let umf_theory = umf_closed_form(closures, &spec.phys, spec.phi0);
     Ok(CaseRun {
+        bubbles,
+        umf_theory,
+        well_posedness: wp,
         spec: spec.clone(),
         simulated_s: st.t,
         pressure_drop: dp,
@@ -384,9 +410,45 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
 }
 
 impl CaseRun {
+    /// Bubble size against height in 5 bins over the mean bed height.
+    pub fn bubble_bins(&self) -> Vec<BubbleBin> {
+        let sp = &self.spec;
+        bubble_bins(&self.bubbles, self.bed_height_mean, 5, sp.u, self.umf_theory, sp.darton_a0, sp.phys.g)
+    }
+
+    /// Mean relative deviation of the simulated bubble size from Darton over
+    /// the bins that hold at least 3 bubbles (NaN if none).
+    pub fn darton_rel_dev(&self) -> f64 {
+        let bins: Vec<BubbleBin> = self.bubble_bins().into_iter().filter(|b| b.n >= 3 && b.d_darton > 0.0).collect();
+        if bins.is_empty() {
+            return f64::NAN;
+        }
+        bins.iter().map(|b| (b.d_mean - b.d_darton) / b.d_darton).sum::<f64>() / bins.len() as f64
+    }
+
+    /// Upward zero crossings of the gas pressure drop about its mean in the
+    /// averaging window, per second (dominant fluctuation frequency, Hz).
+    pub fn dp_frequency(&self) -> f64 {
+        let w: Vec<&Sample> = self.samples.iter().filter(|s| s.t >= self.spec.t_avg - 1e-12).collect();
+        if w.len() < 3 {
+            return 0.0;
+        }
+        let m = self.gas_pressure_drop;
+        let n = w.windows(2).filter(|p| p[0].gas_pressure_drop < m && p[1].gas_pressure_drop >= m).count();
+        let span = w[w.len() - 1].t - w[0].t;
+        if span > 0.0 { n as f64 / span } else { 0.0 }
+    }
+
     /// The single-case JSON of interfaces.md plus diagnostics.
     pub fn summary_json(&self) -> Value {
+        let nan = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
         json!({
+            "bubbles_detected": self.bubbles.len(),
+            "bubble_mean_diameter": nan(if self.bubbles.is_empty() { f64::NAN } else { self.bubbles.iter().map(|b| b.d_eq).sum::<f64>() / self.bubbles.len() as f64 }),
+            "bubble_darton_rel_dev": nan(self.darton_rel_dev()),
+            "pressure_drop_frequency_hz": self.dp_frequency(),
+            "umf_theory": self.umf_theory,
+            "well_posedness": serde_json::to_value(&self.well_posedness).unwrap_or(Value::Null),
             "scene": self.spec.scene,
             "simulated_s": self.simulated_s,
             "pressure_drop": self.pressure_drop,

@@ -1,0 +1,420 @@
+//! `calib tfm run`: the configured scenes on each named closure file ->
+//! `data/tfm/<id>/` (summary, per-case tables and time series, bubble
+//! statistics, u_mf curve, φ frames and strips, states at failure).
+use super::closures::load_closures;
+use super::frames::write_strip;
+use super::scene::{BedSpec, CaseRun, Jet, SCENES, run_bed};
+use super::umf::{UmfResult, default_velocities, run_umf};
+use crate::artifacts::{Col, InputRef, StageOutcome, Store, Table, sha256_hex};
+use crate::core::progress::{bar, note};
+use crate::core::{CalibError, Range, Result, check_range};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// Optional per-scene changes of the scene defaults.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Overrides {
+    pub u: Option<f64>,
+    pub nx: Option<usize>,
+    pub nz: Option<usize>,
+    pub time: Option<f64>,
+    pub t_avg: Option<f64>,
+    pub e: Option<f64>,
+    pub d: Option<f64>,
+    pub rho_s: Option<f64>,
+    pub phi0: Option<f64>,
+    pub fill_height: Option<f64>,
+    pub width: Option<f64>,
+    pub height: Option<f64>,
+    pub cfl: Option<f64>,
+    pub frame_dt: Option<f64>,
+    pub jet: Option<Jet>,
+    pub seed: Option<u64>,
+}
+
+impl Overrides {
+    /// The scene defaults with these changes applied.
+    pub fn apply(&self, scene: &str) -> Result<BedSpec> {
+        let mut b = BedSpec::scene(scene)?;
+        if let Some(v) = self.u {
+            b.u = v;
+        }
+        if let Some(v) = self.nx {
+            b.nx = v;
+        }
+        if let Some(v) = self.nz {
+            b.nz = v;
+        }
+        if let Some(v) = self.time {
+            b.t_end = v;
+            if self.t_avg.is_none() {
+                b.t_avg = b.t_avg.min(0.5 * v);
+            }
+        }
+        if let Some(v) = self.t_avg {
+            b.t_avg = v;
+        }
+        if let Some(v) = self.e {
+            b.phys.e = v;
+        }
+        if let Some(v) = self.d {
+            b.phys.d = v;
+        }
+        if let Some(v) = self.rho_s {
+            b.phys.rho_s = v;
+        }
+        if let Some(v) = self.phi0 {
+            b.phi0 = v;
+        }
+        if let Some(v) = self.fill_height {
+            b.fill_height = v;
+        }
+        if let Some(v) = self.width {
+            b.width = v;
+        }
+        if let Some(v) = self.height {
+            b.height = v;
+        }
+        if let Some(v) = self.cfl {
+            b.num.cfl = v;
+        }
+        if let Some(v) = self.frame_dt {
+            b.frame_dt = v;
+        }
+        if self.jet.is_some() {
+            b.jet = self.jet;
+        }
+        if let Some(v) = self.seed {
+            b.seed = v;
+        }
+        b.validate()?;
+        Ok(b)
+    }
+}
+
+/// One scene entry of the config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneEntry {
+    /// settled-bed | umf | bubbling | geldart-a | packed | density-ratio | zero-inflow
+    pub scene: String,
+    #[serde(default)]
+    pub overrides: Overrides,
+    /// For `umf`: sweep velocities (m/s); default fractions 0.3-1.5 of the closed form.
+    #[serde(default)]
+    pub velocities: Option<Vec<f64>>,
+}
+
+/// The e-comparison: the same bed at two restitution coefficients.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EComparison {
+    pub scene: String,
+    pub e: Vec<f64>,
+    #[serde(default)]
+    pub overrides: Overrides,
+}
+
+/// The stage config (JSON file -> this struct, defaults filled).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfmConfig {
+    /// Closure files (calib.closures/v1), each run through every scene.
+    pub closures: Vec<PathBuf>,
+    /// Skip listed closure files that do not exist (else: error, exit 2).
+    #[serde(default)]
+    pub skip_missing: bool,
+    pub scenes: Vec<SceneEntry>,
+    #[serde(default)]
+    pub e_comparison: Option<EComparison>,
+    /// Pixels per cell in the PNG frames.
+    #[serde(default = "default_scale")]
+    pub frame_scale: u32,
+}
+
+fn default_scale() -> u32 {
+    4
+}
+
+/// Reads and validates a config file.
+pub fn load_config(path: &Path) -> Result<TfmConfig> {
+    let text = std::fs::read_to_string(path).map_err(|e| CalibError::bad_file(path.display(), format!("cannot read: {e}")))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), format!("not valid JSON: {e}")))?;
+    config_from_json(&v, &path.display().to_string())
+}
+
+/// Parses and validates a config value.
+pub fn config_from_json(v: &Value, origin: &str) -> Result<TfmConfig> {
+    let cfg: TfmConfig = serde_json::from_value(v.clone()).map_err(|e| CalibError::bad_file(origin, e.to_string()))?;
+    if cfg.closures.is_empty() {
+        return Err(CalibError::invalid("closures", "[]", "at least one closure file"));
+    }
+    for s in &cfg.scenes {
+        if !SCENES.contains(&s.scene.as_str()) {
+            return Err(CalibError::invalid("scenes.scene", &s.scene, SCENES.join("|")));
+        }
+        s.overrides.apply(&s.scene)?;
+    }
+    if let Some(ec) = &cfg.e_comparison {
+        if ec.e.len() != 2 {
+            return Err(CalibError::invalid("e_comparison.e", format!("{:?}", ec.e), "two values"));
+        }
+        for &e in &ec.e {
+            check_range("e_comparison.e", e, Range::closed(0.0, 1.0))?;
+        }
+        ec.overrides.apply(&ec.scene)?;
+    }
+    check_range("frame_scale", cfg.frame_scale as f64, Range::closed(1.0, 16.0))?;
+    Ok(cfg)
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem().and_then(|s| s.to_str()).unwrap_or("closures").replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_")
+}
+
+/// One finished bed case, as it goes into the artifact.
+struct CaseFiles {
+    row: Value,
+    files: Vec<(String, Vec<u8>)>,
+}
+
+fn case_files(tag: &str, closure_tag: &str, r: &CaseRun, scale: u32, dir: &Path) -> Result<CaseFiles> {
+    let mut files = Vec::new();
+    let s = &r.samples;
+    let ts = Table::new()
+        .with("t", Col::F64(s.iter().map(|x| x.t).collect()))
+        .with("dt", Col::F64(s.iter().map(|x| x.dt).collect()))
+        .with("pressure_drop", Col::F64(s.iter().map(|x| x.pressure_drop).collect()))
+        .with("gas_pressure_drop", Col::F64(s.iter().map(|x| x.gas_pressure_drop).collect()))
+        .with("bed_height", Col::F64(s.iter().map(|x| x.bed_height).collect()))
+        .with("phi_min", Col::F64(s.iter().map(|x| x.phi_min).collect()))
+        .with("phi_max", Col::F64(s.iter().map(|x| x.phi_max).collect()))
+        .with("solids_rel_error", Col::F64(s.iter().map(|x| x.solids_rel_error).collect()))
+        .with("theta_mean", Col::F64(s.iter().map(|x| x.theta_mean).collect()));
+    ts.validate()?;
+    files.push((format!("timeseries_{tag}.csv"), ts.to_csv().into_bytes()));
+    files.push((format!("timeseries_{tag}.parquet"), ts.to_parquet()?));
+    let bins = r.bubble_bins();
+    let bt = Table::new()
+        .with("z_lo", Col::F64(bins.iter().map(|b| b.z_lo).collect()))
+        .with("z_hi", Col::F64(bins.iter().map(|b| b.z_hi).collect()))
+        .with("n", Col::I64(bins.iter().map(|b| b.n as i64).collect()))
+        .with("d_mean", Col::F64(bins.iter().map(|b| b.d_mean).collect()))
+        .with("d_darton", Col::F64(bins.iter().map(|b| b.d_darton).collect()));
+    files.push((format!("bubbles_{tag}.csv"), bt.to_csv().into_bytes()));
+    files.push((format!("bubbles_{tag}.parquet"), bt.to_parquet()?));
+    let g = r.spec.grid();
+    std::fs::create_dir_all(dir).map_err(|e| CalibError::io(dir, e))?;
+    let frames: Vec<&[f64]> = r.frames.iter().map(|f| f.phi.as_slice()).collect();
+    let strip = dir.join(format!("{tag}_strip.png"));
+    write_strip(&strip, &g, &frames, r.spec.phys.phi_max, scale)?;
+    files.push((format!("frames/{tag}_strip.png"), std::fs::read(&strip).map_err(|e| CalibError::io(&strip, e))?));
+    if let Some(last) = r.frames.last() {
+        let p = dir.join(format!("{tag}_last.png"));
+        write_strip(&p, &g, &[last.phi.as_slice()], r.spec.phys.phi_max, scale)?;
+        files.push((format!("frames/{tag}_last.png"), std::fs::read(&p).map_err(|e| CalibError::io(&p, e))?));
+    }
+    if !r.converged {
+        let st = Table::new()
+            .with("cell", Col::I64((0..r.final_phi.len() as i64).collect()))
+            .with("phi", Col::F64(r.final_phi.clone()))
+            .with("p", Col::F64(r.final_p.clone()))
+            .with("theta", Col::F64(r.final_theta.clone()));
+        files.push((format!("state_at_failure_{tag}.csv"), st.to_csv().into_bytes()));
+    }
+    let mut row = r.summary_json();
+    if let Value::Object(m) = &mut row {
+        m.insert("tag".into(), json!(tag));
+        m.insert("closure".into(), json!(closure_tag));
+        m.insert("dp_rel_error".into(), json!((r.pressure_drop - r.bed_weight_pressure) / r.bed_weight_pressure));
+    }
+    Ok(CaseFiles { row, files })
+}
+
+fn umf_files(tag: &str, closure_tag: &str, u: &UmfResult) -> Result<CaseFiles> {
+    let t = Table::new()
+        .with("u", Col::F64(u.points.iter().map(|p| p.u).collect()))
+        .with("gas_pressure_drop", Col::F64(u.points.iter().map(|p| p.gas_pressure_drop).collect()))
+        .with("bed_weight_pressure", Col::F64(u.points.iter().map(|p| p.bed_weight_pressure).collect()))
+        .with("phi_bed", Col::F64(u.points.iter().map(|p| p.phi_bed).collect()))
+        .with("converged", Col::Bool(u.points.iter().map(|p| p.converged).collect()));
+    let files = vec![(format!("umf_{tag}.csv"), t.to_csv().into_bytes()), (format!("umf_{tag}.parquet"), t.to_parquet()?)];
+    let row = json!({"tag": tag, "closure": closure_tag, "scene": "umf", "umf": u.umf, "umf_theory": u.umf_theory,
+        "phi_mf": u.phi_mf, "umf_rel_error": u.rel_error, "wall_s": u.wall_s, "converged": u.points.iter().all(|p| p.converged)});
+    Ok(CaseFiles { row, files })
+}
+
+/// The resolved config as stored and hashed (defaults filled).
+pub fn resolved_json(cfg: &TfmConfig) -> Value {
+    serde_json::to_value(cfg).unwrap_or(Value::Null)
+}
+
+/// Runs the stage.
+pub fn run_stage(cfg: &TfmConfig, store: &Store, force: bool) -> Result<StageOutcome> {
+    // closure files: load (exit 2 on anything malformed), hash, id
+    let mut sets = Vec::new();
+    let mut inputs = Vec::new();
+    let e_probe = 0.9;
+    for p in &cfg.closures {
+        if !p.exists() && cfg.skip_missing {
+            note(&format!("tfm: skipping missing closure file {}", p.display()));
+            continue;
+        }
+        let bytes = std::fs::read(p).map_err(|e| CalibError::bad_file(p.display(), format!("cannot read closure file: {e}")))?;
+        let cs = load_closures(p, 0.63, e_probe)?;
+        let id = if cs.id.is_empty() { stem(p) } else { cs.id.clone() };
+        inputs.push(InputRef { stage: "closures".into(), id, sha256: sha256_hex(&bytes) });
+        sets.push((stem(p), cs));
+    }
+    if sets.is_empty() {
+        return Err(CalibError::invalid("closures", format!("{:?}", cfg.closures), "at least one existing closure file"));
+    }
+    let config = resolved_json(cfg);
+    let id = store.id_for("tfm", &config, &inputs);
+    let path = store.path("tfm", &id);
+    if !force && store.exists("tfm", &id) {
+        return Ok(StageOutcome { stage: "tfm".into(), id, path, reused: true });
+    }
+    let t0 = std::time::Instant::now();
+    let mut log = store.case_log("tfm", &id)?;
+    let cache = store.root.join("tfm").join(format!(".{id}.cases"));
+    std::fs::create_dir_all(&cache).map_err(|e| CalibError::io(&cache, e))?;
+    // the case list
+    let mut jobs: Vec<(String, String, usize, Option<f64>)> = Vec::new(); // (tag, closure, scene index or MAX for e-comparison, e)
+    for (ctag, _) in &sets {
+        for (i, s) in cfg.scenes.iter().enumerate() {
+            jobs.push((format!("{ctag}_{}", s.scene), ctag.clone(), i, None));
+        }
+        if let Some(ec) = &cfg.e_comparison {
+            for &e in &ec.e {
+                jobs.push((format!("{ctag}_{}_e{e}", ec.scene), ctag.clone(), usize::MAX, Some(e)));
+            }
+        }
+    }
+    let pb = bar(jobs.len() as u64, "tfm");
+    let mut rows = Vec::new();
+    for (tag, ctag, si, e) in &jobs {
+        let casedir = cache.join(tag);
+        if let Some(rec) = log.get(tag) {
+            rows.push(rec.clone());
+            pb.inc(1);
+            continue;
+        }
+        let cs = &sets.iter().find(|(t, _)| t == ctag).expect("closure tag").1;
+        let cf = if *si == usize::MAX {
+            let ec = cfg.e_comparison.as_ref().expect("e-comparison");
+            let mut ov = ec.overrides.clone();
+            ov.e = *e;
+            let spec = ov.apply(&ec.scene)?;
+            let r = run_bed(&spec, cs)?;
+            let mut cf = case_files(tag, ctag, &r, cfg.frame_scale, &casedir.join("png"))?;
+            if let Value::Object(m) = &mut cf.row {
+                m.insert("e_comparison".into(), json!(true));
+            }
+            cf
+        } else {
+            let entry = &cfg.scenes[*si];
+            let spec = entry.overrides.apply(&entry.scene)?;
+            if entry.scene == "umf" {
+                let v = entry.velocities.clone().unwrap_or_else(|| default_velocities(&spec, cs));
+                umf_files(tag, ctag, &run_umf(&spec, cs, &v)?)?
+            } else {
+                let r = run_bed(&spec, cs)?;
+                case_files(tag, ctag, &r, cfg.frame_scale, &casedir.join("png"))?
+            }
+        };
+        let mut names = Vec::new();
+        for (name, bytes) in &cf.files {
+            let p = casedir.join(name);
+            if let Some(par) = p.parent() {
+                std::fs::create_dir_all(par).map_err(|e| CalibError::io(par, e))?;
+            }
+            std::fs::write(&p, bytes).map_err(|e| CalibError::io(&p, e))?;
+            names.push(name.clone());
+        }
+        let rec = json!({"row": cf.row, "files": names});
+        log.record(tag, rec.clone())?;
+        rows.push(rec);
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    // assemble the artifact
+    let mut w = store.begin("tfm", &id, config.clone(), inputs.clone())?;
+    let mut case_rows = Vec::new();
+    let mut umf_rows = Vec::new();
+    for (job, rec) in jobs.iter().zip(&rows) {
+        let casedir = cache.join(&job.0);
+        for f in rec["files"].as_array().cloned().unwrap_or_default() {
+            let name = f.as_str().unwrap_or_default().to_string();
+            let p = casedir.join(&name);
+            let bytes = std::fs::read(&p).map_err(|e| CalibError::io(&p, e))?;
+            w.write_bytes(&name, &bytes)?;
+        }
+        if rec["row"]["scene"] == "umf" {
+            umf_rows.push(rec["row"].clone());
+        } else {
+            case_rows.push(rec["row"].clone());
+        }
+    }
+    // e-comparison strip: both runs side by side per closure file
+    if let Some(ec) = &cfg.e_comparison {
+        for (ctag, _) in &sets {
+            let parts: Vec<PathBuf> = ec.e.iter().map(|e| cache.join(format!("{ctag}_{}_e{e}", ec.scene)).join("png").join(format!("{ctag}_{}_e{e}_strip.png", ec.scene))).collect();
+            let mut both = Vec::new();
+            for p in &parts {
+                both.push(std::fs::read(p).map_err(|e| CalibError::io(p, e))?);
+            }
+            // the strips are kept as they are; a combined picture is the pair
+            for (e, b) in ec.e.iter().zip(both) {
+                w.write_bytes(&format!("e_comparison/{ctag}_e{e}.png"), &b)?;
+            }
+        }
+    }
+    let col_f = |rows: &[Value], k: &str| Col::F64(rows.iter().map(|r| r[k].as_f64().unwrap_or(f64::NAN)).collect());
+    let col_s = |rows: &[Value], k: &str| Col::Str(rows.iter().map(|r| r[k].as_str().unwrap_or("").to_string()).collect());
+    let cases = Table::new()
+        .with("tag", col_s(&case_rows, "tag"))
+        .with("closure", col_s(&case_rows, "closure"))
+        .with("scene", col_s(&case_rows, "scene"))
+        .with("u", col_f(&case_rows, "u"))
+        .with("e", col_f(&case_rows, "e"))
+        .with("cells", col_s(&case_rows, "cells"))
+        .with("simulated_s", col_f(&case_rows, "simulated_s"))
+        .with("pressure_drop", col_f(&case_rows, "pressure_drop"))
+        .with("gas_pressure_drop", col_f(&case_rows, "gas_pressure_drop"))
+        .with("bed_weight_pressure", col_f(&case_rows, "bed_weight_pressure"))
+        .with("dp_rel_error", col_f(&case_rows, "dp_rel_error"))
+        .with("pressure_drop_std", col_f(&case_rows, "pressure_drop_std"))
+        .with("pressure_drop_frequency_hz", col_f(&case_rows, "pressure_drop_frequency_hz"))
+        .with("bed_expansion", col_f(&case_rows, "bed_expansion"))
+        .with("bubble_mean_diameter", col_f(&case_rows, "bubble_mean_diameter"))
+        .with("bubble_darton_rel_dev", col_f(&case_rows, "bubble_darton_rel_dev"))
+        .with("solids_mass_rel_error", col_f(&case_rows, "solids_mass_rel_error"))
+        .with("phi_min", col_f(&case_rows, "phi_min"))
+        .with("phi_max", col_f(&case_rows, "phi_max"))
+        .with("converged", Col::Bool(case_rows.iter().map(|r| r["converged"].as_bool().unwrap_or(false)).collect()))
+        .with("wall_s", col_f(&case_rows, "wall_s"))
+        .with("cell_steps_per_s", col_f(&case_rows, "cell_steps_per_s"))
+        .with("simulated_s_per_wall_s", col_f(&case_rows, "simulated_s_per_wall_s"));
+    w.write_table("cases", &cases)?;
+    if !umf_rows.is_empty() {
+        let t = Table::new()
+            .with("tag", col_s(&umf_rows, "tag"))
+            .with("closure", col_s(&umf_rows, "closure"))
+            .with("umf", col_f(&umf_rows, "umf"))
+            .with("umf_theory", col_f(&umf_rows, "umf_theory"))
+            .with("phi_mf", col_f(&umf_rows, "phi_mf"))
+            .with("umf_rel_error", col_f(&umf_rows, "umf_rel_error"));
+        w.write_table("umf", &t)?;
+    }
+    let summary = json!({"cases": case_rows, "umf": umf_rows,
+        "closures": inputs.iter().map(|i| json!({"id": i.id, "sha256": i.sha256})).collect::<Vec<_>>()});
+    w.write_json("summary.json", &summary)?;
+    w.timing("total_s", t0.elapsed().as_secs_f64());
+    w.set_extra("summary", json!({"n_cases": case_rows.len(), "n_umf": umf_rows.len()}));
+    let path = w.commit()?;
+    let _ = std::fs::remove_dir_all(&cache);
+    Ok(StageOutcome { stage: "tfm".into(), id, path, reused: false })
+}

@@ -150,6 +150,7 @@ pub struct Solver<'a> {
     mu_c: Vec<f64>,
     phi_star: Vec<f64>,
     phi_star_out: Vec<f64>,
+    phi_try: Vec<f64>,
     rhs: Vec<f64>,
     mat: BandedSpd,
     pmat: BandedSpd,
@@ -168,6 +169,8 @@ pub struct Solver<'a> {
 const PHI_FLOOR: f64 = 1e-8;
 /// Donor solids fraction below which a face's solids velocity is phantom.
 pub const PHANTOM_PHI: f64 = 1e-6;
+/// Passes of the secant iteration of the solids-pressure correction.
+const MAX_PACKING_PASSES: usize = 4;
 
 impl<'a> Solver<'a> {
     /// A solver with the given initial φ (gas and solids at rest, gas
@@ -220,6 +223,7 @@ impl<'a> Solver<'a> {
             mu_c: vec![0.0; nc],
             phi_star: vec![0.0; nc],
             phi_star_out: vec![0.0; nc],
+            phi_try: vec![0.0; nc],
             rhs: vec![0.0; nc],
             mat,
             pmat,
@@ -627,55 +631,20 @@ impl<'a> Solver<'a> {
     /// A = −∇·(D ∇), D = (φ_t/φ_a) × (solids-velocity response to a
     /// solids-only force at fixed mixture flux). SPD.
     fn packing_correction(&mut self, dt: f64) -> std::result::Result<(), Reject> {
-        let g = &self.grid;
-        self.mat.clear();
         self.hidden.iter_mut().for_each(|x| *x = 0.0);
-        let mut any = false;
-        for &a in &g.axes {
-            let h = g.h[a];
-            let fsa = &mut self.fs[a];
-            for (fi, f) in g.faces[a].iter().enumerate() {
-                if f.kind != FaceKind::Interior {
-                    fsa.dcoef[fi] = 0.0;
-                    continue;
-                }
-                let (al, ah) = (self.k_c[f.lo] > 0.0, self.k_c[f.hi] > 0.0);
-                let ratio = fsa.phi_t[fi] / fsa.phi_a[fi].max(PHI_FLOOR);
-                let d = (ratio * fsa.jv[fi]).max(0.0);
-                fsa.dcoef[fi] = if al || ah { d } else { 0.0 };
-                if d > 0.0 && (al || ah) {
-                    any = true;
-                    let c = dt * d / (h * h);
-                    if al {
-                        self.mat.add(f.lo, f.lo, c);
-                    }
-                    if ah {
-                        self.mat.add(f.hi, f.hi, c);
-                    }
-                    if al && ah {
-                        self.mat.add(f.hi, f.lo, -c);
-                    }
-                }
+        // secant iterations: K is re-evaluated as (P(φ_try) − P(φⁿ))/(φ_try − φⁿ)
+        // until it changes by < 20 % (P_s is convex and stiff near φ_max)
+        for pass in 0..MAX_PACKING_PASSES {
+            if !self.packing_solve(dt)? {
+                self.state.phi.copy_from_slice(&self.phi_star);
+                return Ok(());
+            }
+            if pass + 1 == MAX_PACKING_PASSES || !self.update_secant_k(dt) {
+                break;
             }
         }
+        let g = &self.grid;
         let s = &mut self.state;
-        if !any {
-            s.phi.copy_from_slice(&self.phi_star);
-            return Ok(());
-        }
-        for c in 0..g.ncells() {
-            let k = self.k_c[c];
-            if k > 0.0 {
-                self.mat.add(c, c, 1.0 / k);
-                self.rhs[c] = self.phi_star[c] - s.phi[c];
-            } else {
-                self.mat.add(c, c, 1.0);
-                self.rhs[c] = 0.0;
-            }
-        }
-        if !self.mat.factor_solve(&mut self.rhs) {
-            return Err(Reject::Solver("solids-pressure matrix not positive definite"));
-        }
         let pi = &self.rhs;
         // J = −D ∇π; outgoing fluxes of a cell are scaled so that no cell
         // empties below zero (a flux limiter: conservation is untouched)
@@ -732,6 +701,107 @@ impl<'a> Solver<'a> {
             *p += d;
         }
         Ok(())
+    }
+
+    /// Assembles and solves (diag(1/K) + dt A) π = φ* − φⁿ into `rhs`.
+    /// Returns false when no face carries a solids-pressure response.
+    fn packing_solve(&mut self, dt: f64) -> std::result::Result<bool, Reject> {
+        let g = &self.grid;
+        self.mat.clear();
+        let mut any = false;
+        for &a in &g.axes {
+            let h = g.h[a];
+            let fsa = &mut self.fs[a];
+            for (fi, f) in g.faces[a].iter().enumerate() {
+                if f.kind != FaceKind::Interior {
+                    fsa.dcoef[fi] = 0.0;
+                    continue;
+                }
+                let (al, ah) = (self.k_c[f.lo] > 0.0, self.k_c[f.hi] > 0.0);
+                let ratio = fsa.phi_t[fi] / fsa.phi_a[fi].max(PHI_FLOOR);
+                let d = (ratio * fsa.jv[fi]).max(0.0);
+                fsa.dcoef[fi] = if al || ah { d } else { 0.0 };
+                if d > 0.0 && (al || ah) {
+                    any = true;
+                    let c = dt * d / (h * h);
+                    if al {
+                        self.mat.add(f.lo, f.lo, c);
+                    }
+                    if ah {
+                        self.mat.add(f.hi, f.hi, c);
+                    }
+                    if al && ah {
+                        self.mat.add(f.hi, f.lo, -c);
+                    }
+                }
+            }
+        }
+        if !any {
+            return Ok(false);
+        }
+        let s = &self.state;
+        for c in 0..g.ncells() {
+            let k = self.k_c[c];
+            if k > 0.0 {
+                self.mat.add(c, c, 1.0 / k);
+                self.rhs[c] = self.phi_star[c] - s.phi[c];
+            } else {
+                self.mat.add(c, c, 1.0);
+                self.rhs[c] = 0.0;
+            }
+        }
+        if !self.mat.factor_solve(&mut self.rhs) {
+            return Err(Reject::Solver("solids-pressure matrix not positive definite"));
+        }
+        Ok(true)
+    }
+
+    /// Tentative φ from the current π; replaces K by the secant slope where
+    /// it differs by more than 20 % (frictional cells only). Returns whether any K changed.
+    fn update_secant_k(&mut self, dt: f64) -> bool {
+        let g = &self.grid;
+        let pi = &self.rhs;
+        let t = &mut self.phi_try;
+        t.copy_from_slice(&self.phi_star);
+        for &a in &g.axes {
+            let h = g.h[a];
+            let fsa = &self.fs[a];
+            for (fi, f) in g.faces[a].iter().enumerate() {
+                let d = fsa.dcoef[fi];
+                if d == 0.0 {
+                    continue;
+                }
+                let j = -d * (pi[f.hi] - pi[f.lo]) / h;
+                t[f.lo] -= dt * j / h;
+                t[f.hi] += dt * j / h;
+            }
+        }
+        let s = &self.state;
+        let mut changed = false;
+        // only where the stiff frictional branch is reached (the kinetic part is nearly linear)
+        let fmin = self.ph.friction.map(|f| f.phi_min).unwrap_or(self.ph.phi_max);
+        for c in 0..g.ncells() {
+            let k = self.k_c[c];
+            if k <= 0.0 || t[c].max(s.phi[c]) <= fmin {
+                continue;
+            }
+            let d = t[c] - s.phi[c];
+            if d.abs() < 1e-12 {
+                continue;
+            }
+            let x = t[c].clamp(0.0, self.ph.phi_max - 1e-9);
+            let (pn, _) = solids_pressure(&self.ph, x, s.theta[c], self.table.y(x), self.table.dphi_y(x));
+            let dx = x - s.phi[c];
+            if dx.abs() < 1e-12 {
+                continue;
+            }
+            let ks = (pn - s.ps[c]) / dx;
+            if ks.is_finite() && ks > 0.0 && (ks - k).abs() > 0.2 * k {
+                self.k_c[c] = ks;
+                changed = true;
+            }
+        }
+        changed
     }
 
     /// A solids velocity at a face whose donor cell holds no solids carries

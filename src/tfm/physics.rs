@@ -205,10 +205,10 @@ pub fn characteristic_speeds(rho_g: f64, rho_s: f64, phi: f64, u: f64, v: f64, k
 }
 
 /// The smallest K = dP_s/dφ for which the 1D system is hyperbolic:
-/// K_crit = ρ_s ρ_g φ ε (u − v)² / (ρ_s ε + ρ_g φ).
+/// K_crit = ρ_s ρ_g φ (u − v)² / (ρ_s ε + ρ_g φ).
 pub fn k_critical(rho_g: f64, rho_s: f64, phi: f64, slip: f64) -> f64 {
     let eps = 1.0 - phi;
-    rho_s * rho_g * phi * eps * slip * slip / (rho_s * eps + rho_g * phi)
+    rho_s * rho_g * phi * slip * slip / (rho_s * eps + rho_g * phi)
 }
 
 #[cfg(test)]

@@ -110,7 +110,7 @@ mod tests {
 
     #[test]
     fn curve_intersection_recovers_a_quadratic_law() {
-        let (a, b, w) = (4e4, 1e5, 2000.0);
+        let (a, b, w): (f64, f64, f64) = (4e4, 1e5, 2000.0);
         let exact = (-a + (a * a + 4.0 * b * w).sqrt()) / (2.0 * b);
         let mk = |u: f64, dp: f64| UmfPoint { u, gas_pressure_drop: dp, bed_weight_pressure: w, phi_bed: 0.58, converged: true, wall_s: 0.0, steps: 0 };
         let pts: Vec<UmfPoint> = [0.3, 0.6, 0.8].iter().map(|f| mk(f * exact, a * f * exact + b * (f * exact).powi(2))).chain([mk(1.5 * exact, w)]).collect();

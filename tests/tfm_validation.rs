@@ -1,0 +1,123 @@
+//! Validation of the two-fluid stage against the checks of issue 6, on a
+//! closure file exported by `calib closures export` (the path a user takes).
+use calib::closures::file::ClosureSet;
+use calib::tfm::closures::load_closures;
+use calib::tfm::physics::umf_closed_form;
+use calib::tfm::scene::{BedSpec, run_bed};
+use calib::tfm::umf::{default_velocities, run_umf};
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn closure_file() -> &'static PathBuf {
+    static F: OnceLock<PathBuf> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("calib-tfm-val-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("wenyu-cs-lun.json");
+        let st = Command::new(env!("CARGO_BIN_EXE_calib"))
+            .args(["closures", "export", "wen-yu", "carnahan-starling", "lun1984", "--out"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        p
+    })
+}
+
+fn closures() -> ClosureSet {
+    load_closures(closure_file(), 0.63, 0.9).unwrap()
+}
+
+#[test]
+fn settled_bed_carries_its_weight_and_conserves_mass() {
+    let cs = closures();
+    for u in [0.0, 0.03] {
+        let mut b = BedSpec::scene("settled-bed").unwrap();
+        b.u = u;
+        let r = run_bed(&b, &cs).unwrap();
+        let rel = (r.pressure_drop - r.bed_weight_pressure) / r.bed_weight_pressure;
+        eprintln!("settled u={u}: dp {} W {} rel {rel:.4} mass {:e}", r.pressure_drop, r.bed_weight_pressure, r.solids_mass_rel_error);
+        assert!(r.converged, "{:?}", r.failure);
+        assert!(rel.abs() < 0.02, "pressure drop {} vs bed weight {} ({rel})", r.pressure_drop, r.bed_weight_pressure);
+        assert!(r.solids_mass_rel_error < 1e-8, "{}", r.solids_mass_rel_error);
+        assert!(r.phi_min >= -1e-12 && r.phi_max < b.phys.phi_max);
+        // below u_mf the bed stays packed: no expansion
+        assert!((r.bed_height_mean - b.fill_height).abs() <= 2.0 * b.height / b.nz as f64);
+    }
+}
+
+#[test]
+fn settled_bed_gas_pressure_follows_the_drag_law() {
+    // below u_mf the gas pressure drop is β U/ε² over the bed (+ its own weight removed),
+    // with β from the same closure: compare with the closed form at the bed's φ
+    let cs = closures();
+    let mut b = BedSpec::scene("settled-bed").unwrap();
+    b.u = 0.03;
+    let r = run_bed(&b, &cs).unwrap();
+    let layers = &r.mean_layer_phi;
+    let h = b.height / b.nz as f64;
+    let ph = b.phys;
+    let mut expect = 0.0;
+    for &phi in layers.iter().filter(|&&p| p > 0.3) {
+        let eps: f64 = 1.0 - phi;
+        let re = ph.rho_g * ph.d * b.u / ph.mu_g;
+        let beta = phi * ph.beta_over_phi(cs.drag_f(phi, re), phi);
+        expect += beta * b.u / (eps * eps) * h;
+    }
+    let rel = (r.gas_pressure_drop - expect) / expect;
+    eprintln!("gas dp {} expected {expect} rel {rel:.4}", r.gas_pressure_drop);
+    assert!(rel.abs() < 0.05, "{rel}");
+}
+
+#[test]
+fn simulated_umf_matches_closed_form_within_10_percent() {
+    let cs = closures();
+    let b = BedSpec::scene("umf").unwrap();
+    let v = default_velocities(&b, &cs);
+    let r = run_umf(&b, &cs, &v).unwrap();
+    eprintln!("umf {} theory {} rel {:.4} phi_mf {}", r.umf, r.umf_theory, r.rel_error, r.phi_mf);
+    assert!(r.rel_error.abs() < 0.10, "{}", r.rel_error);
+    // the theory is the file's drag law at phi_mf, not a hard-coded number
+    assert!((umf_closed_form(&cs, &b.phys, r.phi_mf) - r.umf_theory).abs() < 1e-15);
+    // the curve is monotone below u_mf and flat above
+    let w = r.points[0].bed_weight_pressure;
+    assert!(r.points.windows(2).all(|p| p[1].gas_pressure_drop >= p[0].gas_pressure_drop - 0.02 * w));
+    assert!((r.points.last().unwrap().gas_pressure_drop / w - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn bubbling_bed_is_bounded_and_carries_its_weight() {
+    let cs = closures();
+    let b = BedSpec::scene("bubbling").unwrap();
+    assert_eq!((b.nx, b.nz, b.t_end), (20, 100, 2.0));
+    let r = run_bed(&b, &cs).unwrap();
+    let rel = (r.pressure_drop - r.bed_weight_pressure) / r.bed_weight_pressure;
+    eprintln!(
+        "bubbling: dp {} W {} rel {rel:.4} std {} expansion {} bubbles {} darton dev {} wall {} s, {} cell-steps/s",
+        r.pressure_drop, r.bed_weight_pressure, r.pressure_drop_std, r.bed_height_mean / b.fill_height,
+        r.bubbles.len(), r.darton_rel_dev(), r.wall_s, r.cell_steps_per_s
+    );
+    assert!(r.converged, "{:?}", r.failure);
+    assert!(r.simulated_s >= 2.0 - 1e-9);
+    assert!(rel.abs() < 0.05, "{rel}");
+    assert!(r.solids_mass_rel_error < 1e-8);
+    assert!(r.phi_min >= -1e-12 && r.phi_max < b.phys.phi_max);
+    // it bubbles: bubbles are found and the bed expands
+    assert!(r.bubbles.len() > 20);
+    assert!(r.bed_height_mean > 1.05 * b.fill_height);
+}
+
+#[test]
+fn same_seed_same_bed_and_seed_matters() {
+    let cs = closures();
+    let mut b = BedSpec::scene("bubbling").unwrap();
+    b.t_end = 0.15;
+    b.t_avg = 0.1;
+    let r1 = run_bed(&b, &cs).unwrap();
+    let r2 = run_bed(&b, &cs).unwrap();
+    assert_eq!(r1.final_phi, r2.final_phi);
+    b.seed = 7;
+    let r3 = run_bed(&b, &cs).unwrap();
+    assert_ne!(r1.final_phi, r3.final_phi);
+}

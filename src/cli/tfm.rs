@@ -120,7 +120,24 @@ pub fn dispatch(cmd: TfmCmd) -> Result<i32> {
             let spec = spec_for(&a.scene, &a.bed, a.u)?;
             let cs = load_closures(&a.bed.closures, spec.phys.phi_max, spec.phys.e)?;
             let r = run_bed(&spec, &cs)?;
-            let v = r.summary_json();
+            let mut v = r.summary_json();
+            if !r.converged {
+                // the last accepted state, for inspection
+                let dir = PathBuf::from("data/tfm/failed");
+                std::fs::create_dir_all(&dir)?;
+                let p = dir.join(format!("{}-{}.csv", spec.scene, calib::core::time::now_rfc3339().replace(':', "")));
+                let t = calib::artifacts::Table::new()
+                    .with("cell", calib::artifacts::Col::I64((0..r.final_phi.len() as i64).collect()))
+                    .with("i", calib::artifacts::Col::I64((0..r.final_phi.len()).map(|c| (c % spec.nx) as i64).collect()))
+                    .with("k", calib::artifacts::Col::I64((0..r.final_phi.len()).map(|c| (c / spec.nx) as i64).collect()))
+                    .with("phi", calib::artifacts::Col::F64(r.final_phi.clone()))
+                    .with("p", calib::artifacts::Col::F64(r.final_p.clone()))
+                    .with("theta", calib::artifacts::Col::F64(r.final_theta.clone()));
+                std::fs::write(&p, t.to_csv())?;
+                if let serde_json::Value::Object(m) = &mut v {
+                    m.insert("state_at_failure".into(), json!(p));
+                }
+            }
             if a.bed.json {
                 super::emit_json(&v);
             } else {

@@ -117,7 +117,11 @@ impl BedSpec {
                 b.t_avg = 0.3;
             }
             "packed" => {
-                b.phi0 = 0.62;
+                // a bed packed close to φ_max (frictional pressure ≈ 3.6 × its
+                // weight at φ0), gas below u_mf: the stiffest P_s(φ) branch
+                b.phi0 = 0.6;
+                b.perturbation = 0.0;
+                b.u = 0.02;
                 b.t_end = 1.0;
                 b.t_avg = 0.3;
             }

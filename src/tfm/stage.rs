@@ -216,6 +216,14 @@ fn case_files(tag: &str, closure_tag: &str, r: &CaseRun, scale: u32, dir: &Path)
         write_strip(&p, &g, &[last.phi.as_slice()], r.spec.phys.phi_max, scale)?;
         files.push((format!("frames/{tag}_last.png"), std::fs::read(&p).map_err(|e| CalibError::io(&p, e))?));
     }
+    // the last four frames, for side-by-side pictures (e-comparison)
+    let tail: Vec<&super::scene::Frame> = r.frames.iter().rev().take(4).collect::<Vec<_>>().into_iter().rev().collect();
+    let nc = r.final_phi.len();
+    let snap = Table::new()
+        .with("t", Col::F64(tail.iter().flat_map(|f| std::iter::repeat_n(f.t, nc)).collect()))
+        .with("cell", Col::I64(tail.iter().flat_map(|_| 0..nc as i64).collect()))
+        .with("phi", Col::F64(tail.iter().flat_map(|f| f.phi.iter().cloned()).collect()));
+    files.push((format!("snapshots_{tag}.csv"), snap.to_csv().into_bytes()));
     if !r.converged {
         let st = Table::new()
             .with("cell", Col::I64((0..r.final_phi.len() as i64).collect()))
@@ -361,15 +369,26 @@ pub fn run_stage(cfg: &TfmConfig, store: &Store, force: bool) -> Result<StageOut
     // e-comparison strip: both runs side by side per closure file
     if let Some(ec) = &cfg.e_comparison {
         for (ctag, _) in &sets {
-            let parts: Vec<PathBuf> = ec.e.iter().map(|e| cache.join(format!("{ctag}_{}_e{e}", ec.scene)).join("png").join(format!("{ctag}_{}_e{e}_strip.png", ec.scene))).collect();
-            let mut both = Vec::new();
-            for p in &parts {
-                both.push(std::fs::read(p).map_err(|e| CalibError::io(p, e))?);
+            // last four frames at each e, side by side: e[0] left, e[1] right
+            let mut frames: Vec<Vec<f64>> = Vec::new();
+            for e in &ec.e {
+                let tag = format!("{ctag}_{}_e{e}", ec.scene);
+                let p = cache.join(&tag).join(format!("snapshots_{tag}.csv"));
+                let t = Table::read_csv(&p)?;
+                let (ts, phi) = (t.f64s("t").unwrap_or_default(), t.f64s("phi").unwrap_or_default());
+                let mut start = 0;
+                while start < ts.len() {
+                    let end = (start..ts.len()).find(|&i| ts[i] != ts[start]).unwrap_or(ts.len());
+                    frames.push(phi[start..end].to_vec());
+                    start = end;
+                }
             }
-            // the strips are kept as they are; a combined picture is the pair
-            for (e, b) in ec.e.iter().zip(both) {
-                w.write_bytes(&format!("e_comparison/{ctag}_e{e}.png"), &b)?;
-            }
+            let spec = ec.overrides.apply(&ec.scene)?;
+            let png = cache.join(format!("e_comparison_{ctag}.png"));
+            let refs: Vec<&[f64]> = frames.iter().map(|f| f.as_slice()).collect();
+            write_strip(&png, &spec.grid(), &refs, spec.phys.phi_max, cfg.frame_scale)?;
+            let b = std::fs::read(&png).map_err(|e| CalibError::io(&png, e))?;
+            w.write_bytes(&format!("e_comparison/{ctag}_e{}_vs_e{}.png", ec.e[0], ec.e[1]), &b)?;
         }
     }
     let col_f = |rows: &[Value], k: &str| Col::F64(rows.iter().map(|r| r[k].as_f64().unwrap_or(f64::NAN)).collect());

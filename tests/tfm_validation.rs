@@ -121,3 +121,21 @@ fn same_seed_same_bed_and_seed_matters() {
     let r3 = run_bed(&b, &cs).unwrap();
     assert_ne!(r1.final_phi, r3.final_phi);
 }
+
+#[test]
+fn jet_inflow_carries_its_flux_and_conserves_mass() {
+    let cs = closures();
+    let mut b = BedSpec::scene("bubbling").unwrap();
+    b.jet = Some(calib::tfm::scene::Jet { width: 0.02, u: 2.0 });
+    b.t_end = 0.3;
+    b.t_avg = 0.2;
+    let g = b.grid();
+    let inflow = b.inflow(&g);
+    // two jet columns at 2 m/s, eighteen at 0.25 m/s: the mean is kept exactly
+    let total: f64 = inflow.iter().sum();
+    assert!((total - (2.0 * 2.0 + 18.0 * 0.25)).abs() < 1e-12);
+    let r = run_bed(&b, &cs).unwrap();
+    assert!(r.converged, "{:?}", r.failure);
+    assert!(r.solids_mass_rel_error < 1e-8);
+    assert!(r.phi_min >= -1e-12 && r.phi_max < b.phys.phi_max);
+}

@@ -32,6 +32,8 @@ pub struct Overrides {
     pub frame_dt: Option<f64>,
     pub jet: Option<Jet>,
     pub seed: Option<u64>,
+    /// false switches the frictional (packing) pressure off.
+    pub friction: Option<bool>,
 }
 
 impl Overrides {
@@ -88,6 +90,9 @@ impl Overrides {
         }
         if let Some(v) = self.seed {
             b.seed = v;
+        }
+        if self.friction == Some(false) {
+            b.phys.friction = None;
         }
         b.validate()?;
         Ok(b)
@@ -237,6 +242,8 @@ fn case_files(tag: &str, closure_tag: &str, r: &CaseRun, scale: u32, dir: &Path)
         m.insert("tag".into(), json!(tag));
         m.insert("closure".into(), json!(closure_tag));
         m.insert("dp_rel_error".into(), json!((r.pressure_drop - r.bed_weight_pressure) / r.bed_weight_pressure));
+        m.insert("hyperbolic_fraction".into(), json!(r.well_posedness.hyperbolic_fraction));
+        m.insert("k_over_k_critical".into(), json!(r.well_posedness.k_mean / r.well_posedness.k_critical.max(1e-300)));
     }
     Ok(CaseFiles { row, files })
 }
@@ -414,6 +421,7 @@ pub fn run_stage(cfg: &TfmConfig, store: &Store, force: bool) -> Result<StageOut
         .with("phi_min", col_f(&case_rows, "phi_min"))
         .with("phi_max", col_f(&case_rows, "phi_max"))
         .with("converged", Col::Bool(case_rows.iter().map(|r| r["converged"].as_bool().unwrap_or(false)).collect()))
+        .with("hyperbolic_fraction", col_f(&case_rows, "hyperbolic_fraction"))
         .with("wall_s", col_f(&case_rows, "wall_s"))
         .with("cell_steps_per_s", col_f(&case_rows, "cell_steps_per_s"))
         .with("simulated_s_per_wall_s", col_f(&case_rows, "simulated_s_per_wall_s"));

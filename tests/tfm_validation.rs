@@ -139,3 +139,44 @@ fn jet_inflow_carries_its_flux_and_conserves_mass() {
     assert!(r.solids_mass_rel_error < 1e-8);
     assert!(r.phi_min >= -1e-12 && r.phi_max < b.phys.phi_max);
 }
+
+#[test]
+fn granular_temperature_transport_matches_homogeneous_cooling_ode() {
+    // a closed, gravity-free, uniform bed at rest: eq. 24 reduces to
+    // 1.5 ρ_s φ dθ/dt = −3βθ − 12 (1 − e²) g0 ρ_s φ² θ^{3/2}/(d √π)
+    use calib::tfm::{Grid, Numerics, Solver};
+    let cs = closures();
+    let mut b = BedSpec::scene("bubbling").unwrap();
+    b.phys.g = 0.0;
+    b.phys.theta_transport = true;
+    b.phys.e = 0.7;
+    b.phys.friction = None;
+    let g = Grid::new_2d(4, 4, 0.04, 0.04);
+    let phi = 0.3;
+    let inflow = vec![0.0; g.faces[2].len()];
+    let num = Numerics { dt_max: 1e-4, ..Numerics::default() };
+    let mut sv = Solver::new(g, b.phys, num, &cs, vec![phi; 16], inflow).unwrap();
+    let th0 = 1e-2;
+    sv.state.theta.iter_mut().for_each(|t| *t = th0);
+    sv.run_until(0.02).unwrap();
+    // reference: RK4 of the ODE
+    let ph = b.phys;
+    let beta = phi * ph.beta_over_phi(cs.drag_f(phi, 0.0), phi);
+    let g0 = cs.g0(phi).unwrap();
+    let a = 12.0 * (1.0 - ph.e * ph.e) * g0 * ph.rho_s * phi * phi / (ph.d * std::f64::consts::PI.sqrt());
+    let m = 1.5 * ph.rho_s * phi;
+    let f = |t: f64| -(3.0 * beta * t + a * t.powf(1.5)) / m;
+    let (mut t, h) = (th0, 1e-6);
+    for _ in 0..20000 {
+        let k1 = f(t);
+        let k2 = f(t + 0.5 * h * k1);
+        let k3 = f(t + 0.5 * h * k2);
+        let k4 = f(t + h * k3);
+        t += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    let sim = sv.state.theta[5];
+    eprintln!("theta after 0.02 s: sim {sim:e} ode {t:e} (from {th0:e})");
+    assert!(sim < 0.5 * th0, "it cools");
+    assert!((sim / t - 1.0).abs() < 0.05, "sim {sim} vs ode {t}");
+    assert!(sv.state.theta.iter().all(|x| (x / sim - 1.0).abs() < 1e-9), "stays uniform");
+}

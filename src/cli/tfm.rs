@@ -49,6 +49,12 @@ pub struct BedFlags {
     /// Seed of the initial/inflow perturbation.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Drop the gas-dissipation term 3βθ of eq. 24 from the algebraic θ.
+    #[arg(long)]
+    pub no_gas_dissipation: bool,
+    /// Solve the granular-temperature transport equation (eq. 24) instead of the algebraic form.
+    #[arg(long)]
+    pub theta_transport: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -104,7 +110,8 @@ fn overrides(b: &BedFlags, u: Option<f64>) -> Result<Overrides> {
         }
         None => (None, None),
     };
-    Ok(Overrides { u, nx, nz, time: b.time, e: b.e, d: b.d, rho_s: b.rho_s, phi0: b.phi0, seed: b.seed, ..Default::default() })
+    Ok(Overrides { u, nx, nz, time: b.time, e: b.e, d: b.d, rho_s: b.rho_s, phi0: b.phi0, seed: b.seed, gas_dissipation: if b.no_gas_dissipation { Some(false) } else { None },
+        theta_transport: if b.theta_transport { Some(true) } else { None }, ..Default::default() })
 }
 
 fn spec_for(scene: &str, b: &BedFlags, u: Option<f64>) -> Result<BedSpec> {

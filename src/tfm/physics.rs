@@ -66,9 +66,13 @@ pub struct Phys {
     pub friction: Option<Friction>,
     /// Keep the gas-dissipation term 3βθ of eq. 24 in the algebraic θ.
     pub gas_dissipation: bool,
-    /// Bounds on θ (m²/s²) for the algebraic form.
+    /// Bounds on θ (m²/s²).
     pub theta_min: f64,
     pub theta_max: f64,
+    /// Solve the granular-temperature transport equation (eq. 24) instead
+    /// of the algebraic form (off unless a scene asks).
+    #[serde(default)]
+    pub theta_transport: bool,
 }
 
 impl Phys {
@@ -86,6 +90,7 @@ impl Phys {
             gas_dissipation: true,
             theta_min: 1e-10,
             theta_max: 1.0,
+            theta_transport: false,
         }
     }
 

@@ -290,6 +290,10 @@ pub struct CaseRun {
     /// Closed-form u_mf of the closure set at φ0 (for Darton).
     pub umf_theory: f64,
     pub well_posedness: WellPosedness,
+    /// Time-averaged standard deviation of φ over the bed cells (heterogeneity).
+    pub phi_std_bed: f64,
+    /// Time-averaged, φ-weighted mean granular temperature (m²/s²).
+    pub theta_mean: f64,
 }
 
 /// Void threshold for bubbles (φ below it) and their minimum size.
@@ -315,6 +319,7 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
     let mut layer_acc = vec![0.0; spec.nz];
     let mut layer_n = 0usize;
     let mut bubbles = Vec::new();
+    let (mut het_acc, mut het_n) = (0.0f64, 0usize);
     while sv.state.t < spec.t_end - 1e-12 {
         // land exactly on sample times
         let target = next_sample.min(spec.t_end);
@@ -350,6 +355,15 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
             if layer_n % 4 == 0 {
                 bubbles.extend(find_bubbles(&sv.grid, &s.phi, BUBBLE_PHI, BUBBLE_MIN_CELLS));
             }
+            // heterogeneity: standard deviation of φ over the cells below the bed surface
+            let nrow = sv.grid.n[0] * sv.grid.n[1];
+            let top = ((sv.bed_height(0.1) / sv.grid.h[2]).round() as usize).min(sv.grid.n[2]) * nrow;
+            if top > 0 {
+                let m = s.phi[..top].iter().sum::<f64>() / top as f64;
+                let var = s.phi[..top].iter().map(|p| (p - m) * (p - m)).sum::<f64>() / top as f64;
+                het_acc += var.sqrt();
+                het_n += 1;
+            }
             layer_n += 1;
         }
         if s.t >= next_frame - 1e-9 {
@@ -363,6 +377,7 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
     let n = avg.len().max(1) as f64;
     let dp = avg.iter().map(|s| s.pressure_drop).sum::<f64>() / n;
     let dpg = avg.iter().map(|s| s.gas_pressure_drop).sum::<f64>() / n;
+    let theta_avg = avg.iter().map(|s| s.theta_mean).sum::<f64>() / n;
     let dp_std = (avg.iter().map(|s| (s.gas_pressure_drop - dpg).powi(2)).sum::<f64>() / n).sqrt();
     let hb = avg.iter().map(|s| s.bed_height).sum::<f64>() / n;
     let st = &sv.state;
@@ -382,6 +397,8 @@ pub fn run_bed(spec: &BedSpec, closures: &dyn Closures) -> Result<CaseRun> {
     let wp = well_posedness(spec.phys.rho_g, spec.phys.rho_s, &st.phi, &ucell, &vcell, sv.k_cells());
     let umf_theory = umf_closed_form(closures, &spec.phys, spec.phi0);
     Ok(CaseRun {
+        theta_mean: theta_avg,
+        phi_std_bed: het_acc / het_n.max(1) as f64,
         bubbles,
         umf_theory,
         well_posedness: wp,
@@ -448,6 +465,9 @@ impl CaseRun {
         let nan = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
         json!({
             "bubbles_detected": self.bubbles.len(),
+            "phi_std_bed": self.phi_std_bed,
+            "theta_mean": self.theta_mean,
+            "theta_transport": self.spec.phys.theta_transport,
             "bubble_mean_diameter": nan(if self.bubbles.is_empty() { f64::NAN } else { self.bubbles.iter().map(|b| b.d_eq).sum::<f64>() / self.bubbles.len() as f64 }),
             "bubble_darton_rel_dev": nan(self.darton_rel_dev()),
             "pressure_drop_frequency_hz": self.dp_frequency(),

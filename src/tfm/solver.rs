@@ -148,6 +148,9 @@ pub struct Solver<'a> {
     bs_c: Vec<f64>,
     k_c: Vec<f64>,
     mu_c: Vec<f64>,
+    div_c: Vec<f64>,
+    shear_c: Vec<f64>,
+    theta_new: Vec<f64>,
     phi_star: Vec<f64>,
     phi_star_out: Vec<f64>,
     phi_try: Vec<f64>,
@@ -221,6 +224,9 @@ impl<'a> Solver<'a> {
             bs_c: vec![0.0; nc],
             k_c: vec![0.0; nc],
             mu_c: vec![0.0; nc],
+            div_c: vec![0.0; nc],
+            shear_c: vec![0.0; nc],
+            theta_new: vec![0.0; nc],
             phi_star: vec![0.0; nc],
             phi_star_out: vec![0.0; nc],
             phi_try: vec![0.0; nc],
@@ -313,6 +319,9 @@ impl<'a> Solver<'a> {
         self.transport(dt);
         self.packing_correction(dt)?;
         self.reset_phantom_velocities();
+        if self.ph.theta_transport {
+            self.update_theta(dt);
+        }
         // bounds
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for &p in &self.state.phi {
@@ -376,7 +385,13 @@ impl<'a> Solver<'a> {
             }
             let shear = 2.0 * ss - 2.0 / 3.0 * div * div;
             let (y, r, g0) = (t.y(phi), t.visc(phi), t.g0(phi));
-            let theta = theta_algebraic(ph, phi, y, r, g0, phi * bs, div, shear);
+            self.div_c[c] = div;
+            self.shear_c[c] = shear.max(0.0);
+            let theta = if ph.theta_transport {
+                if phi > 1e-6 { s.theta[c].clamp(ph.theta_min, ph.theta_max) } else { ph.theta_min }
+            } else {
+                theta_algebraic(ph, phi, y, r, g0, phi * bs, div, shear)
+            };
             s.theta[c] = theta;
             let (p_s, k) = solids_pressure(ph, phi, theta, y, t.dphi_y(phi));
             s.ps[c] = p_s;
@@ -802,6 +817,60 @@ impl<'a> Solver<'a> {
             }
         }
         changed
+    }
+
+    /// Granular-temperature transport (seed 000 eq. 24, optional), per cell:
+    /// (3/2) ρ_s φ (∂θ/∂t + v·∇θ) = μ_s Φ − P_s ∇·v + ∇·(κ ∇θ) − 3βθ − γ,
+    /// γ of eq. 27, κ = (15/4) μ_s (dilute ratio; the closure file carries
+    /// no conductivity), upwind advection with the cell-centred solids
+    /// velocity, conduction explicit (κ capped for stability), dissipation,
+    /// gas damping and compression (∇·v > 0) implicit. Strain from the
+    /// start of the step.
+    fn update_theta(&mut self, dt: f64) {
+        let g = &self.grid;
+        let ph = &self.ph;
+        let t = &self.table;
+        let s = &self.state;
+        let e = ph.e;
+        let sqrt_pi = std::f64::consts::PI.sqrt();
+        for c in 0..g.ncells() {
+            let phi = s.phi[c].clamp(0.0, ph.phi_max);
+            if phi <= 1e-6 {
+                self.theta_new[c] = ph.theta_min;
+                continue;
+            }
+            let th = s.theta[c];
+            let m = 1.5 * ph.rho_s * phi;
+            let mut explicit = m * th / dt + self.mu_c[c] * self.shear_c[c];
+            let mut implicit = m / dt;
+            let kcap = 0.2 * m / dt;
+            for &a in &g.axes {
+                let (lo, hi) = g.cell_faces[a][c];
+                let vc = 0.5 * (s.us[a][lo] + s.us[a][hi]);
+                let (nm, np) = g.cell_nb[a][c];
+                let tm = if nm != NONE { s.theta[nm] } else { th };
+                let tp = if np != NONE { s.theta[np] } else { th };
+                let h = g.h[a];
+                let grad = if vc > 0.0 { (th - tm) / h } else { (tp - th) / h };
+                explicit -= m * vc * grad;
+                let kap = |nb: usize| if nb != NONE { (3.75 * 0.5 * (self.mu_c[c] + self.mu_c[nb])).min(kcap * h * h) } else { 0.0 };
+                explicit += (kap(nm) * (tm - th) + kap(np) * (tp - th)) / (h * h);
+            }
+            let d = self.div_c[c];
+            let g0 = t.g0(phi);
+            let comp = ph.rho_s * phi * (1.0 + t.y(phi)) * d;
+            let diss = 3.0 * (1.0 - e * e) * g0 * ph.rho_s * phi * phi * (4.0 / (ph.d * sqrt_pi) * th.sqrt() - d);
+            let gas = 3.0 * phi * self.bs_c[c];
+            for k in [comp, diss, gas] {
+                if k > 0.0 {
+                    implicit += k;
+                } else {
+                    explicit -= k * th;
+                }
+            }
+            self.theta_new[c] = (explicit / implicit).clamp(ph.theta_min, ph.theta_max);
+        }
+        self.state.theta.copy_from_slice(&self.theta_new);
     }
 
     /// A solids velocity at a face whose donor cell holds no solids carries

@@ -34,6 +34,10 @@ pub struct Overrides {
     pub seed: Option<u64>,
     /// false switches the frictional (packing) pressure off.
     pub friction: Option<bool>,
+    /// false drops the gas-dissipation term 3βθ from the algebraic θ.
+    pub gas_dissipation: Option<bool>,
+    /// true solves the granular-temperature transport equation (eq. 24).
+    pub theta_transport: Option<bool>,
 }
 
 impl Overrides {
@@ -90,6 +94,12 @@ impl Overrides {
         }
         if let Some(v) = self.seed {
             b.seed = v;
+        }
+        if let Some(v) = self.theta_transport {
+            b.phys.theta_transport = v;
+        }
+        if let Some(v) = self.gas_dissipation {
+            b.phys.gas_dissipation = v;
         }
         if self.friction == Some(false) {
             b.phys.friction = None;
@@ -415,6 +425,7 @@ pub fn run_stage(cfg: &TfmConfig, store: &Store, force: bool) -> Result<StageOut
         .with("pressure_drop_std", col_f(&case_rows, "pressure_drop_std"))
         .with("pressure_drop_frequency_hz", col_f(&case_rows, "pressure_drop_frequency_hz"))
         .with("bed_expansion", col_f(&case_rows, "bed_expansion"))
+        .with("phi_std_bed", col_f(&case_rows, "phi_std_bed"))
         .with("bubble_mean_diameter", col_f(&case_rows, "bubble_mean_diameter"))
         .with("bubble_darton_rel_dev", col_f(&case_rows, "bubble_darton_rel_dev"))
         .with("solids_mass_rel_error", col_f(&case_rows, "solids_mass_rel_error"))

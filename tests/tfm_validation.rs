@@ -180,3 +180,18 @@ fn granular_temperature_transport_matches_homogeneous_cooling_ode() {
     assert!((sim / t - 1.0).abs() < 0.05, "sim {sim} vs ode {t}");
     assert!(sv.state.theta.iter().all(|x| (x / sim - 1.0).abs() < 1e-9), "stays uniform");
 }
+
+#[test]
+fn every_limiter_stays_bounded_and_conservative() {
+    let cs = closures();
+    for lim in [calib::tfm::Limiter::VanLeer, calib::tfm::Limiter::Upwind] {
+        let mut b = BedSpec::scene("bubbling").unwrap();
+        b.num.limiter = lim;
+        b.t_end = 0.4;
+        b.t_avg = 0.2;
+        let r = run_bed(&b, &cs).unwrap();
+        assert!(r.converged, "{lim:?}: {:?}", r.failure);
+        assert!(r.solids_mass_rel_error < 1e-8);
+        assert!(r.phi_min >= -1e-12 && r.phi_max < b.phys.phi_max);
+    }
+}

@@ -6,6 +6,8 @@ pub mod banded;
 pub mod closures;
 pub mod frames;
 pub mod grid;
+pub mod measure;
+pub mod operators;
 pub mod physics;
 pub mod scene;
 pub mod solver;

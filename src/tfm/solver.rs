@@ -22,6 +22,7 @@
 use super::banded::BandedSpd;
 use super::closures::Closures;
 use super::grid::{FaceKind, Grid, NONE};
+use super::operators::advect_diffuse;
 use super::physics::{Phys, solids_pressure, theta_algebraic};
 use super::table::SolidsTable;
 use crate::core::{CalibError, Result};
@@ -892,54 +893,6 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// Total solids volume per unit depth (m³/m in 2D): Σ φ V.
-    pub fn solids_volume(&self) -> f64 {
-        self.state.phi.iter().sum::<f64>() * self.grid.cell_volume()
-    }
-
-    /// Bed weight pressure (ρ_s − ρ_g) g × (solids volume / area) (Pa).
-    pub fn bed_weight_pressure(&self) -> f64 {
-        (self.ph.rho_s - self.ph.rho_g) * self.ph.g * self.solids_volume() / self.grid.area_z()
-    }
-
-    /// (total, gas) pressure drop bottom to top (Pa), averaged over the
-    /// bottom row, gas hydrostatic head removed. Total = gas pressure +
-    /// solids normal stress at the distributor (half-cell hydrostatic
-    /// extrapolation); gas = gas pressure extrapolated linearly from the two
-    /// lowest cells.
-    pub fn pressure_drops(&self) -> (f64, f64) {
-        let g = &self.grid;
-        let s = &self.state;
-        let ph = &self.ph;
-        let nrow = g.n[0] * g.n[1];
-        let lz = g.n[2] as f64 * g.h[2];
-        let (mut tot, mut gas) = (0.0, 0.0);
-        for c in 0..nrow {
-            let phi = s.phi[c];
-            let w = ph.rho_g * (1.0 - phi) + ph.rho_s * phi;
-            tot += s.p[c] + s.ps[c] + 0.5 * g.h[2] * w * ph.g;
-            let p1 = if g.n[2] > 1 { s.p[c + nrow] } else { s.p[c] };
-            gas += s.p[c] + 0.5 * (s.p[c] - p1);
-        }
-        let head = ph.rho_g * ph.g * lz;
-        (tot / nrow as f64 - head, gas / nrow as f64 - head)
-    }
-
-    /// Lateral mean φ of each layer.
-    pub fn layer_phi(&self) -> Vec<f64> {
-        let g = &self.grid;
-        let nrow = g.n[0] * g.n[1];
-        (0..g.n[2]).map(|k| self.state.phi[k * nrow..(k + 1) * nrow].iter().sum::<f64>() / nrow as f64).collect()
-    }
-
-    /// Bed height (m): top of the highest layer whose lateral mean φ
-    /// exceeds `threshold`.
-    pub fn bed_height(&self, threshold: f64) -> f64 {
-        let lp = self.layer_phi();
-        let top = lp.iter().rposition(|&p| p > threshold).map(|k| k + 1).unwrap_or(0);
-        top as f64 * self.grid.h[2]
-    }
-
     /// Largest |gas mixture-flux divergence| × dt over cells (volume
     /// continuity defect per step, dimensionless).
     pub fn continuity_defect(&self) -> f64 {
@@ -972,50 +925,24 @@ impl<'a> Solver<'a> {
     }
 }
 
-/// Explicit upwind convection −(w·∇)w_a plus ν∇²w_a of the velocity
-/// component a at face fi (per unit mass). Missing neighbours (beyond a
-/// wall or the outlet) mirror the face value: free slip, zero gradient.
-fn advect_diffuse(g: &Grid, w: &[Vec<f64>; 3], a: usize, fi: usize, nu: f64) -> f64 {
-    let f = &g.faces[a][fi];
-    let w0 = w[a][fi];
-    let mut acc = 0.0;
-    for &b in &g.axes {
-        let (m, p) = g.face_nb[a][b][fi];
-        let wm = if m != NONE { w[a][m] } else { w0 };
-        let wp = if p != NONE { w[a][p] } else { w0 };
-        let hb = g.h[b];
-        let wb = if b == a {
-            w0
-        } else {
-            let cell_avg = |c: usize| {
-                let (l, h) = g.cell_faces[b][c];
-                0.5 * (w[b][l] + w[b][h])
-            };
-            match (f.lo != NONE, f.hi != NONE) {
-                (true, true) => 0.5 * (cell_avg(f.lo) + cell_avg(f.hi)),
-                (true, false) => cell_avg(f.lo),
-                (false, true) => cell_avg(f.hi),
-                _ => 0.0,
-            }
-        };
-        let deriv = if wb > 0.0 { (w0 - wm) / hb } else { (wp - w0) / hb };
-        acc += -wb * deriv + nu * (wp - 2.0 * w0 + wm) / (hb * hb);
-    }
-    acc
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl Solver<'_> {
-    /// max |w| over the faces of each phase (gas, solids).
-    pub fn max_speeds(&self) -> (f64, f64) {
-        let mut m = (0.0f64, 0.0f64);
-        for &a in &self.grid.axes {
-            for v in &self.state.ug[a] {
-                m.0 = m.0.max(v.abs());
-            }
-            for v in &self.state.us[a] {
-                m.1 = m.1.max(v.abs());
+    #[test]
+    fn limiters_are_tvd_and_second_order_at_r_1() {
+        for l in [Limiter::Superbee, Limiter::VanLeer] {
+            assert_eq!(l.psi(-1.0), 0.0);
+            assert_eq!(l.psi(0.0), 0.0);
+            assert!((l.psi(1.0) - 1.0).abs() < 1e-15);
+            for r in [0.1, 0.5, 2.0, 10.0] {
+                let p = l.psi(r);
+                assert!(p >= 0.0 && p <= 2.0 && p <= 2.0 * r + 1e-15, "{l:?} {r} {p}");
             }
         }
-        m
+        assert_eq!(Limiter::Superbee.psi(0.5), 1.0);
+        assert_eq!(Limiter::Superbee.psi(3.0), 2.0);
+        assert!((Limiter::VanLeer.psi(3.0) - 1.5).abs() < 1e-15);
+        assert_eq!(Limiter::Upwind.psi(1.0), 0.0);
     }
 }

@@ -1,0 +1,34 @@
+//! Explicit momentum operators on the staggered grid.
+use super::grid::{Grid, NONE};
+
+/// Explicit upwind convection −(w·∇)w_a plus ν∇²w_a of the velocity
+/// component a at face fi (per unit mass). Missing neighbours (beyond a
+/// wall or the outlet) mirror the face value: free slip, zero gradient.
+pub fn advect_diffuse(g: &Grid, w: &[Vec<f64>; 3], a: usize, fi: usize, nu: f64) -> f64 {
+    let f = &g.faces[a][fi];
+    let w0 = w[a][fi];
+    let mut acc = 0.0;
+    for &b in &g.axes {
+        let (m, p) = g.face_nb[a][b][fi];
+        let wm = if m != NONE { w[a][m] } else { w0 };
+        let wp = if p != NONE { w[a][p] } else { w0 };
+        let hb = g.h[b];
+        let wb = if b == a {
+            w0
+        } else {
+            let cell_avg = |c: usize| {
+                let (l, h) = g.cell_faces[b][c];
+                0.5 * (w[b][l] + w[b][h])
+            };
+            match (f.lo != NONE, f.hi != NONE) {
+                (true, true) => 0.5 * (cell_avg(f.lo) + cell_avg(f.hi)),
+                (true, false) => cell_avg(f.lo),
+                (false, true) => cell_avg(f.hi),
+                _ => 0.0,
+            }
+        };
+        let deriv = if wb > 0.0 { (w0 - wm) / hb } else { (wp - w0) / hb };
+        acc += -wb * deriv + nu * (wp - 2.0 * w0 + wm) / (hb * hb);
+    }
+    acc
+}

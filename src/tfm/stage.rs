@@ -310,7 +310,10 @@ pub fn run_stage(cfg: &TfmConfig, store: &Store, force: bool) -> Result<StageOut
     let mut jobs: Vec<(String, String, usize, Option<f64>)> = Vec::new(); // (tag, closure, scene index or MAX for e-comparison, e)
     for (ctag, _) in &sets {
         for (i, s) in cfg.scenes.iter().enumerate() {
-            jobs.push((format!("{ctag}_{}", s.scene), ctag.clone(), i, None));
+            // a scene listed more than once gets its entry index in the tag
+            let dup = cfg.scenes.iter().filter(|x| x.scene == s.scene).count() > 1;
+            let tag = if dup { format!("{ctag}_{}-{i}", s.scene) } else { format!("{ctag}_{}", s.scene) };
+            jobs.push((tag, ctag.clone(), i, None));
         }
         if let Some(ec) = &cfg.e_comparison {
             for &e in &ec.e {

@@ -73,13 +73,14 @@ impl BandedSpd {
             }
             b[i] = s / self.a[i * w];
         }
-        // backward: Lᵀ x = y
+        // backward: Lᵀ x = y, column-oriented so row i of L is read contiguously
         for i in (0..n).rev() {
-            let mut s = b[i];
-            for k in (i + 1)..n.min(i + bw + 1) {
-                s -= self.a[k * w + (k - i)] * b[k];
+            let xi = b[i] / self.a[i * w];
+            b[i] = xi;
+            let k0 = i.saturating_sub(bw);
+            for k in k0..i {
+                b[k] -= self.a[i * w + (i - k)] * xi;
             }
-            b[i] = s / self.a[i * w];
         }
     }
 }

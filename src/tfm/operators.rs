@@ -4,14 +4,17 @@ use super::grid::{Grid, NONE};
 /// Explicit upwind convection −(w·∇)w_a plus ν∇²w_a of the velocity
 /// component a at face fi (per unit mass). Missing neighbours (beyond a
 /// wall or the outlet) mirror the face value: free slip, zero gradient.
-pub fn advect_diffuse(g: &Grid, w: &[Vec<f64>; 3], a: usize, fi: usize, nu: f64) -> f64 {
+/// Neighbours flagged in `skip` (phantom solids velocities, which carry no
+/// solids) are treated the same way.
+pub fn advect_diffuse(g: &Grid, w: &[Vec<f64>; 3], a: usize, fi: usize, nu: f64, skip: Option<&[Vec<bool>; 3]>) -> f64 {
     let f = &g.faces[a][fi];
     let w0 = w[a][fi];
     let mut acc = 0.0;
     for &b in &g.axes {
         let (m, p) = g.face_nb[a][b][fi];
-        let wm = if m != NONE { w[a][m] } else { w0 };
-        let wp = if p != NONE { w[a][p] } else { w0 };
+        let ok = |n: usize| n != NONE && skip.is_none_or(|sk| !sk[a][n]);
+        let wm = if ok(m) { w[a][m] } else { w0 };
+        let wp = if ok(p) { w[a][p] } else { w0 };
         let hb = g.h[b];
         let wb = if b == a {
             w0

@@ -159,6 +159,7 @@ pub struct Solver<'a> {
     mat: BandedSpd,
     pmat: BandedSpd,
     hidden: Vec<f64>,
+    phantom: [Vec<bool>; 3],
     /// Current (next) time step.
     pub dt: f64,
     pub steps: u64,
@@ -235,6 +236,7 @@ impl<'a> Solver<'a> {
             mat,
             pmat,
             hidden: vec![0.0; nc],
+            phantom: [vec![false; grid.faces[0].len()], vec![false; grid.faces[1].len()], vec![false; grid.faces[2].len()]],
             dt: num.dt_init,
             grid,
             ph,
@@ -448,7 +450,7 @@ impl<'a> Solver<'a> {
                     self.fs[a].as_[fi] = 0.0;
                     continue;
                 }
-                let ca = advect_diffuse(g, &s.ug, a, fi, nu_g);
+                let ca = advect_diffuse(g, &s.ug, a, fi, nu_g, None);
                 self.fs[a].ag[fi] = grav + ca;
                 if f.kind == FaceKind::Interior {
                     let phi_a = self.fs[a].phi_a[fi].max(1e-3);
@@ -457,7 +459,7 @@ impl<'a> Solver<'a> {
                         nu_s = nu_cap;
                         capped += 1;
                     }
-                    self.fs[a].as_[fi] = grav + advect_diffuse(g, &s.us, a, fi, nu_s);
+                    self.fs[a].as_[fi] = grav + advect_diffuse(g, &s.us, a, fi, nu_s, Some(&self.phantom));
                 } else {
                     self.fs[a].as_[fi] = 0.0;
                 }
@@ -886,9 +888,11 @@ impl<'a> Solver<'a> {
                     continue;
                 }
                 let donor = if s.us[a][fi] >= 0.0 { f.lo } else { f.hi };
-                if s.phi[donor] < PHANTOM_PHI {
+                let ph = s.phi[donor] < PHANTOM_PHI;
+                if ph {
                     s.us[a][fi] = s.ug[a][fi];
                 }
+                self.phantom[a][fi] = ph;
             }
         }
     }

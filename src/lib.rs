@@ -11,3 +11,4 @@ pub mod dpm;
 pub mod fit;
 pub mod lbm;
 pub mod report;
+pub mod tfm;

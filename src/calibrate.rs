@@ -18,6 +18,15 @@ pub const PRESETS: [&str; 3] = ["quick", "standard", "full"];
 /// Embedded stage configs: (stage, preset, JSON text).
 pub fn embedded(stage: &str, preset: &str) -> Option<&'static str> {
     Some(match (stage, preset) {
+        ("lbm", "quick") => include_str!("../stages/lbm.quick.json"),
+        ("lbm", "standard") => include_str!("../stages/lbm.standard.json"),
+        ("lbm", "full") => include_str!("../stages/lbm.full.json"),
+        ("dpm", "quick") => include_str!("../stages/dpm.quick.json"),
+        ("dpm", "standard") => include_str!("../stages/dpm.standard.json"),
+        ("dpm", "full") => include_str!("../stages/dpm.full.json"),
+        ("tfm", "quick") => include_str!("../stages/tfm.quick.json"),
+        ("tfm", "standard") => include_str!("../stages/tfm.standard.json"),
+        ("tfm", "full") => include_str!("../stages/tfm.full.json"),
         ("fit", "quick") => include_str!("../stages/fit.quick.json"),
         ("fit", "standard") => include_str!("../stages/fit.standard.json"),
         ("fit", "full") => include_str!("../stages/fit.full.json"),
@@ -93,19 +102,31 @@ pub fn run(opts: &Options, report: &dyn Fn(&Store, &Path) -> Result<()>) -> Resu
     let t0 = Instant::now();
     let reference = export_reference(&opts.data)?;
     steps.push(StepReport { stage: "closures".into(), outcome: None, wall_s: t0.elapsed().as_secs_f64(), note: format!("reference closures {}", reference.display()) });
-    if store.latest("lbm")?.is_some() {
-        let (v, origin) = stage_config(&opts.stages_dir, "fit", &opts.preset)?;
-        let mut cfg = crate::fit::stage::config_from_json(&v, &origin)?;
-        if store.latest("dpm")?.is_none() {
-            cfg.dpm = None;
-        }
-        let s = step("fit", &store, || crate::fit::stage::run_stage(&cfg, &store, opts.force))?;
-        let src = s.outcome.as_ref().map(|o| o.path.join("closures.json")).unwrap_or_default();
-        std::fs::create_dir_all(&opts.reports).map_err(|e| CalibError::io(&opts.reports, e))?;
-        let bytes = std::fs::read(&src).map_err(|e| CalibError::io(&src, e))?;
-        atomic_write(&opts.reports.join("closures.json"), &bytes)?;
-        steps.push(s);
-    }
+    let (v, origin) = stage_config(&opts.stages_dir, "lbm", &opts.preset)?;
+    let lcfg = crate::lbm::stage::config_from_json(&v, &origin)?;
+    let lbm = step("lbm", &store, || crate::lbm::stage::run_stage(&lcfg, &store, opts.force))?;
+    let lbm_id = lbm.outcome.as_ref().map(|o| o.id.clone()).unwrap_or_default();
+    steps.push(lbm);
+    let (v, origin) = stage_config(&opts.stages_dir, "dpm", &opts.preset)?;
+    let dcfg = crate::dpm::stage::config_from_json(&v, &origin)?;
+    let dpm = step("dpm", &store, || crate::dpm::stage::run_stage(&dcfg, &store, opts.force))?;
+    let dpm_id = dpm.outcome.as_ref().map(|o| o.id.clone()).unwrap_or_default();
+    steps.push(dpm);
+    let (v, origin) = stage_config(&opts.stages_dir, "fit", &opts.preset)?;
+    let mut cfg = crate::fit::stage::config_from_json(&v, &origin)?;
+    // fit exactly the artifacts this pipeline produced
+    cfg.lbm = lbm_id;
+    cfg.dpm = Some(dpm_id);
+    let s = step("fit", &store, || crate::fit::stage::run_stage(&cfg, &store, opts.force))?;
+    let src = s.outcome.as_ref().map(|o| o.path.join("closures.json")).unwrap_or_default();
+    std::fs::create_dir_all(&opts.reports).map_err(|e| CalibError::io(&opts.reports, e))?;
+    let bytes = std::fs::read(&src).map_err(|e| CalibError::io(&src, e))?;
+    atomic_write(&opts.reports.join("closures.json"), &bytes)?;
+    steps.push(s);
+    // the two-fluid scenes read the closure files like any other code
+    let (v, origin) = stage_config(&opts.stages_dir, "tfm", &opts.preset)?;
+    let tcfg = crate::tfm::stage::config_from_json(&v, &origin)?;
+    steps.push(step("tfm", &store, || crate::tfm::stage::run_stage(&tcfg, &store, opts.force))?);
     let t1 = Instant::now();
     report(&store, &opts.reports)?;
     steps.push(StepReport { stage: "report".into(), outcome: None, wall_s: t1.elapsed().as_secs_f64(), note: format!("{}", opts.reports.display()) });

@@ -66,8 +66,8 @@ pub fn fit(a: FitArgs) -> Result<i32> {
     Ok(0)
 }
 
-fn tfm_report(_store: &Store, _out: &Path, _blocks: &mut Vec<calib::report::html::Block>, _figs: &mut Vec<String>) -> calib::core::Result<()> {
-    Ok(())
+fn tfm_report(store: &Store, out: &Path, blocks: &mut Vec<calib::report::html::Block>, figs: &mut Vec<String>) -> calib::core::Result<()> {
+    calib::report::tfm::section(store, out, blocks, figs)
 }
 
 pub fn report(a: ReportArgs) -> Result<i32> {

@@ -12,6 +12,8 @@ pub enum Block {
     /// header, rows
     Table(Vec<String>, Vec<Vec<String>>),
     List(Vec<String>),
+    /// a PNG (path relative to the report), caption
+    Image(String, String),
 }
 
 fn esc(s: &str) -> String {
@@ -40,6 +42,7 @@ pub fn markdown(blocks: &[Block]) -> String {
                 }
                 s.push('\n');
             }
+            Block::Image(path, cap) => s.push_str(&format!("![{cap}]({path})\n\n*{cap}*\n\n")),
         }
     }
     s
@@ -86,6 +89,10 @@ th{{background:#eee}}figure{{margin:1.5em 0}}img{{max-width:100%;border:1px soli
                 }
                 s.push_str("</ul>\n");
             }
+            Block::Image(path, cap) => s.push_str(&format!(
+                "<figure><img src=\"{path}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>\n",
+                c = esc(cap)
+            )),
         }
     }
     s.push_str("</body></html>\n");

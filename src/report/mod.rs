@@ -2,3 +2,4 @@
 pub mod plot;
 pub mod html;
 pub mod build;
+pub mod tfm;

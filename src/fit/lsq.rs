@@ -225,8 +225,23 @@ pub fn fit(model: &Model, data: &[Point], what: &str) -> Result<FitResult> {
 /// Fits every candidate and selects the lowest AICc (corrected Akaike
 /// criterion: χ² + 2k + 2k(k+1)/(n−k−1)). Candidates that fail are
 /// reported; it is an error only if all fail.
+///
+/// A candidate with k parameters is tried only when n >= 2k + 1 (two
+/// points per parameter and one degree of freedom), so sparse data never
+/// select an over-parameterised form.
 pub fn select(cands: &[Model], data: &[Point], what: &str) -> Result<(usize, Vec<std::result::Result<FitResult, String>>)> {
-    let results: Vec<std::result::Result<FitResult, String>> = cands.iter().map(|m| fit(m, data, what).map_err(|e| e.to_string())).collect();
+    let n = data.len();
+    let results: Vec<std::result::Result<FitResult, String>> = cands
+        .iter()
+        .map(|m| {
+            let k = m.params.len();
+            if n < 2 * k + 1 {
+                Err(format!("{}: not tried, {n} points for {k} parameters (need {})", m.name, 2 * k + 1))
+            } else {
+                fit(m, data, what).map_err(|e| e.to_string())
+            }
+        })
+        .collect();
     let best = results
         .iter()
         .enumerate()

@@ -175,9 +175,8 @@ pub fn run_stage(cfg: &FitConfig, store: &Store, force: bool) -> Result<StageOut
     let mut ifree: Vec<usize> = vec![];
     let mut isel = Value::Null;
     if inertial.points.len() >= 2 {
-        let npts = inertial.points.len();
         let (sub, frees): (Vec<Model>, Vec<Vec<usize>>) =
-            models::inertial_candidates(stokes_f.clone()).into_iter().filter(|(m, _)| m.params.len() < npts).unzip();
+            models::inertial_candidates(stokes_f.clone()).into_iter().unzip();
         let (ib, ires) = select(&sub, &inertial.points, "drag (finite Re)")?;
         let f = ires[ib].clone().map_err(|e| CalibError::run_failed("fit", "drag (finite Re)", e))?;
         ifree = frees[ib].clone();
@@ -217,10 +216,12 @@ pub fn run_stage(cfg: &FitConfig, store: &Store, force: bool) -> Result<StageOut
     let drag_expr = format!("{} + {}", sc[sb].expression, models::inertial_expression());
     let beet_dev = if ifit.is_some() {
         // max deviation from Beetstra 2007 over the fitted range, Re <= 300
+        // over the phi range that has finite-Re data
+        let (flo, fhi) = range(&inertial, 0);
         let mut m: f64 = 0.0;
         for i in 0..=20 {
             for j in 0..=20 {
-                let phi = phi_lo_all + (phi_hi_all - phi_lo_all) * i as f64 / 20.0;
+                let phi = flo + (fhi - flo) * i as f64 / 20.0;
                 let re = re_hi.min(300.0) * j as f64 / 20.0;
                 m = m.max((full_drag(&[phi, re]) / drag::beetstra2007(phi, re) - 1.0).abs());
             }
@@ -269,7 +270,7 @@ pub fn run_stage(cfg: &FitConfig, store: &Store, force: bool) -> Result<StageOut
     // ---- bidisperse factor
     let bc = models::bidisperse_candidates();
     if species.points.len() >= 2 {
-        let usable: Vec<Model> = bc.into_iter().filter(|m| m.params.len() < species.points.len()).collect();
+        let usable: Vec<Model> = bc;
         let (bb, bres) = select(&usable, &species.points, "bidisperse")?;
         let f = bres[bb].clone().map_err(|e| CalibError::run_failed("fit", "bidisperse", e))?;
         let p: Vec<f64> = f.params.iter().map(|(_, v)| *v).collect();
@@ -308,7 +309,7 @@ pub fn run_stage(cfg: &FitConfig, store: &Store, force: bool) -> Result<StageOut
             if d.points.len() < 2 {
                 return Err(CalibError::run_failed("fit", sec, format!("{} converged DPM points in {}", d.points.len(), dpm.id)));
             }
-            let usable: Vec<Model> = cands.into_iter().filter(|m| m.params.len() < d.points.len()).collect();
+            let usable: Vec<Model> = cands;
             let (b, r) = select(&usable, &d.points, sec)?;
             let f = r[b].clone().map_err(|e| CalibError::run_failed("fit", sec, e))?;
             let p: Vec<f64> = f.params.iter().map(|(_, v)| *v).collect();

@@ -181,11 +181,18 @@ impl Chart {
                     }
                 }
                 Style::Points => {
-                    chart
-                        .draw_series(pts.iter().filter(|p| p.3 > p.2).map(|p| PathElement::new(vec![(p.0, p.2), (p.0, p.3)], color.stroke_width(1))))
-                        .map_err(|e| e.to_string())?;
+                    // error bars with caps, drawn under the markers
+                    let cap = 0.008 * (x1 - x0);
+                    let bars = pts.iter().filter(|p| p.3 > p.2).flat_map(|p| {
+                        [
+                            PathElement::new(vec![(p.0, p.2), (p.0, p.3)], color.stroke_width(2)),
+                            PathElement::new(vec![(p.0 - cap, p.2), (p.0 + cap, p.2)], color.stroke_width(2)),
+                            PathElement::new(vec![(p.0 - cap, p.3), (p.0 + cap, p.3)], color.stroke_width(2)),
+                        ]
+                    });
+                    chart.draw_series(bars).map_err(|e| e.to_string())?;
                     let anno = chart
-                        .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, color.filled())))
+                        .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, color.filled())))
                         .map_err(|e| e.to_string())?;
                     if !s.name.is_empty() {
                         anno.label(&s.name).legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));

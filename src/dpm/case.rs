@@ -56,8 +56,9 @@ pub struct CaseSpec {
     /// Neighbour-list skin / d.
     pub skin: f64,
     /// Also measure μ by Lees-Edwards shear at γ̇τ = 0.1 and 0.2
-    /// (τ = max(μ0/(n g0), 1/ω)), each for half the production time,
-    /// extrapolated to γ̇ → 0. Frictionless only.
+    /// (τ = max(μ0/(n g0), 1/ω)), for 8/9 and 1/9 of the production time
+    /// (the split that minimises the extrapolation error), extrapolated to
+    /// γ̇ → 0 as (4 μ(γ̇) − μ(2γ̇))/3. Frictionless only.
     pub lees_edwards: bool,
 }
 
@@ -399,9 +400,11 @@ pub fn run_case(spec: &CaseSpec) -> Result<CaseResult> {
     let (mut mu_le, mut mu_le_err) = (f64::NAN, f64::NAN);
     if spec.lees_edwards {
         let th = sim.theta();
-        let t_le = (0.5 * production_time).max(20.0 * tau_eta);
+        // the extrapolation (4 μ1 − μ2)/3 has variance (16 σ1² + σ2²)/9 with
+        // σ_i² ∝ 1/(γ̇_i² T_i): for a fixed total it is smallest at T1 = 8 T2
+        let t_total = production_time.max(40.0 * tau_eta);
         let t_relax = 5.0 * tau_eta;
-        for rate in [0.1 / tau_eta, 0.2 / tau_eta] {
+        for (rate, t_le) in [(0.1 / tau_eta, t_total * 8.0 / 9.0), (0.2 / tau_eta, (t_total / 9.0).max(10.0 * tau_eta))] {
             let (m, e, mo) = shear_viscosity(&sim, rate, t_relax, t_le)?;
             acc.max_overlap = acc.max_overlap.max(mo);
             total_steps += ((t_le + t_relax) / dt).ceil() as u64;

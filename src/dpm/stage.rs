@@ -10,6 +10,13 @@
 //!   collision_rate_theory, mu_kin).
 //! - `convergence`: phi, e, friction, production_time, y_err, mu_over_mu0_err.
 //! - `gk_curves`: phi, e, friction, t, mu_over_mu0, err (running GK integral).
+//!
+//! Measured cost (2026-12-12, shared 2-core machine): quick = 10 cases,
+//! 229 core-seconds (5.5 min wall under a load of ~5, about 2 min on two
+//! free cores). Estimated from it: standard (36 cases, N = 256, 10 % on μ,
+//! overlap 0.5 %) ~2.5 core-hours, about 1.3 h on 2 cores; full (120 cases,
+//! N = 500, 5 % on μ, overlap 0.3 %, friction) ~4·10⁵ core-s, days on 2
+//! cores: meant for a larger machine.
 use super::case::{CaseResult, CaseSpec, run_case};
 use crate::artifacts::{Col, StageOutcome, Store, Table};
 use crate::core::progress::bar;

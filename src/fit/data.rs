@@ -74,22 +74,22 @@ pub fn lbm_species(dir: &Path, floor_rel: f64) -> Result<Dataset> {
     Ok(Dataset { points })
 }
 
-/// DPM pressure and viscosity points (x = [φ, e]) from converged,
-/// frictionless cases of `cases.csv`.
+/// DPM pressure and viscosity points (x = [φ, e]) from the frictionless
+/// cases of `cases.csv`. A case that missed its error target still counts,
+/// with its (larger) error bar; non-finite values are dropped.
 pub fn dpm_solids(dir: &Path, floor_rel: f64) -> Result<(Dataset, Dataset)> {
     let path = dir.join("cases.csv");
     let t = Table::read_csv(&path)?;
     let phi = col(&t, "phi", &path)?;
     let e = col(&t, "e", &path)?;
     let fr = t.f64s("friction").unwrap_or_else(|| vec![0.0; t.rows()]);
-    let conv = t.f64s("converged").unwrap_or_else(|| vec![1.0; t.rows()]);
     let y = col(&t, "y", &path)?;
     let ye = col(&t, "y_err", &path)?;
     let mu = col(&t, "mu_over_mu0", &path)?;
     let mue = col(&t, "mu_over_mu0_err", &path)?;
     let (mut p, mut v) = (Dataset::default(), Dataset::default());
     for i in 0..t.rows() {
-        if fr[i] != 0.0 || conv[i] < 0.5 {
+        if fr[i] != 0.0 {
             continue;
         }
         if y[i].is_finite() && y[i] > 0.0 {

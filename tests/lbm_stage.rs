@@ -53,3 +53,15 @@ fn tiny_sweep_writes_tables_and_reuses() {
     assert_eq!(e.exit_code(), 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shipped presets parse and every case in them passes validation.
+#[test]
+fn presets_are_valid() {
+    for p in ["quick", "standard", "full"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("stages/lbm.{p}.json"));
+        let cfg = calib::lbm::stage::load_config(&path).unwrap_or_else(|e| panic!("{p}: {e}"));
+        let n = calib::lbm::stage::cases(&cfg).len();
+        eprintln!("preset {p}: {n} cases");
+        assert!(n > 0);
+    }
+}

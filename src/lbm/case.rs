@@ -435,15 +435,15 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
                 let sp = (t.iter().cloned().fold(f64::MIN, f64::max) - t.iter().cloned().fold(f64::MAX, f64::min)) / m;
                 (m, b3(&rehist, 1), sp)
             };
-            // steady: converging smoothly; otherwise treated as fluctuating
-            let steady = est < 1e-2 && spread < 2e-3;
-            let stationary = spread < 5e-2 && nh >= 6 && (fa / b3(&hist, 2) - 1.0).abs() < 2e-2;
-            let re_use = if steady { re } else { rea };
+            // fluctuating (unsteady) flow: F varies by more than 0.2 % over 3 windows
+            let fluct = spread >= 2e-3;
+            let steady = est < 1e-2;
+            let stationary = nh >= 6 && spread < 5e-2 && (fa / b3(&hist, 2) - 1.0).abs() < 2e-2;
+            let re_use = if fluct { rea } else { re };
             let err_use = re_use / cfg.re - 1.0;
-            // a stationary but unsteady flow fluctuates: correct g only beyond re_tol
-            // (block means over 3 windows; the held Re is accepted within 3 re_tol)
-            let re_band = if steady { 0.5 * cfg.re_tol } else { 3.0 * cfg.re_tol };
-            if (steady || stationary) && err_use.abs() > re_band && since_change >= 3 {
+            // a fluctuating flow is corrected only beyond 3 re_tol (block means)
+            let re_band = if fluct { 3.0 * cfg.re_tol } else { 0.5 * cfg.re_tol };
+            if (steady || (fluct && stationary)) && err_use.abs() > re_band && since_change >= 3 {
                 let s = 1.0 + drag_slope(phi.min(0.6), re_use);
                 g *= (cfg.re / re_use).powf(s);
                 solver.g = [g, 0.0, 0.0];
@@ -456,7 +456,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
                 converged = true;
                 break;
             }
-            if nh >= 6 && !steady && (fa / b3(&hist, 2) - 1.0).abs() < cfg.tol.max(1e-2) && err_use.abs() < 3.0 * cfg.re_tol {
+            if fluct && nh >= 6 && (fa / b3(&hist, 2) - 1.0).abs() < cfg.tol.max(1e-2) && err_use.abs() < 3.0 * cfg.re_tol {
                 // statistically stationary: report the block means
                 converged = true;
                 unsteady = Some((fa, rea, spread));

@@ -24,8 +24,13 @@ test: build
 	python3 tools/check_closures.py file target/check-reference-closures.json
 	@if [ -f reports/closures.json ]; then python3 tools/check_closures.py file reports/closures.json; fi
 
+# Kernel throughputs (JSON on stdout): LBM MLUPS and fraction of STREAM copy,
+# DPM particle-steps/s and 2-thread scaling, TFM cell-steps/s of the bubbling bed.
 bench: build
-	$(BIN) bench --json
+	$(BIN) lbm bench --cells 96 --json
+	$(BIN) dpm bench --json
+	$(BIN) closures export wen-yu carnahan-starling lun1984 --out target/bench-closures.json
+	$(BIN) tfm bench --closures target/bench-closures.json --json
 
 report: build
 	$(BIN) report

@@ -5,6 +5,7 @@ use calib::core::CalibError;
 use calib::dpm::bench::{BenchSpec, run_bench};
 use calib::dpm::stage::{load_config, run_stage};
 use calib::dpm::{CaseSpec, run_case};
+use super::RunArgs;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -56,18 +57,6 @@ pub struct CaseArgs {
     /// Write the Green-Kubo running integral (t, mu/mu0, err) as CSV here.
     #[arg(long)]
     pub gk_curve: Option<PathBuf>,
-    #[arg(long)]
-    pub json: bool,
-}
-
-#[derive(Args, Debug)]
-pub struct RunArgs {
-    #[arg(long)]
-    pub config: PathBuf,
-    #[arg(long)]
-    pub force: bool,
-    #[arg(long, default_value = "data")]
-    pub data: PathBuf,
     #[arg(long)]
     pub json: bool,
 }

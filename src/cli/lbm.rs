@@ -5,8 +5,8 @@ use calib::lbm::bench::{BenchConfig, run_bench};
 use calib::lbm::case::{CaseConfig, Lattice, run_case};
 use calib::lbm::solver::{Boundary, Collision};
 use calib::lbm::stage;
+use super::RunArgs;
 use clap::{Args, Subcommand, ValueEnum};
-use std::path::PathBuf;
 
 #[derive(Subcommand, Debug)]
 pub enum LbmCmd {
@@ -87,16 +87,6 @@ pub struct CaseArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct RunArgs {
-    #[arg(long)]
-    pub config: PathBuf,
-    #[arg(long)]
-    pub force: bool,
-    #[arg(long, default_value = "data")]
-    pub data: PathBuf,
-}
-
-#[derive(Args, Debug)]
 pub struct BenchArgs {
     /// box edge N of the N^3 benchmark lattice
     #[arg(long, default_value_t = 96)]
@@ -162,7 +152,11 @@ pub fn dispatch(cmd: LbmCmd) -> anyhow::Result<i32> {
             let cfg = stage::load_config(&a.config)?;
             let store = Store::new(&a.data);
             let out = stage::run_stage(&cfg, &store, a.force)?;
-            eprintln!("lbm: artifact {} at {} (reused: {})", out.id, out.path.display(), out.reused);
+            if a.json {
+                super::emit_json(&serde_json::json!({"stage": "lbm", "id": out.id, "path": out.path, "reused": out.reused}));
+            } else {
+                eprintln!("lbm: artifact {} at {} (reused: {})", out.id, out.path.display(), out.reused);
+            }
             Ok(0)
         }
         LbmCmd::Bench(a) => {

@@ -27,7 +27,7 @@ pub enum Command {
     #[command(subcommand)]
     Dpm(dpm::DpmCmd),
     /// Fit closures to the LBM and DPM artifacts -> closures.json.
-    Fit(pipeline::FitArgs),
+    Fit(RunArgs),
     /// Write reports/ from the newest artifacts.
     Report(pipeline::ReportArgs),
     /// Every stage in order with one preset (quick, standard, full).
@@ -35,6 +35,23 @@ pub enum Command {
     /// Two-fluid fluidised bed on a closure file: case, umf, run, bench.
     #[command(subcommand)]
     Tfm(tfm::TfmCmd),
+}
+
+/// Flags of every `calib <stage> run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Stage config (stages/<stage>.<preset>.json).
+    #[arg(long)]
+    pub config: std::path::PathBuf,
+    /// Rerun even if the artifact exists.
+    #[arg(long)]
+    pub force: bool,
+    /// Artifact root.
+    #[arg(long, default_value = "data")]
+    pub data: std::path::PathBuf,
+    /// Print one JSON object describing the artifact.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Prints exactly one JSON object on stdout.

@@ -7,21 +7,6 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
-pub struct FitArgs {
-    /// Fit config (stages/fit.<preset>.json).
-    #[arg(long)]
-    pub config: PathBuf,
-    /// Rerun even if the artifact exists.
-    #[arg(long)]
-    pub force: bool,
-    /// Artifact root.
-    #[arg(long, default_value = "data")]
-    pub data: PathBuf,
-    #[arg(long)]
-    pub json: bool,
-}
-
-#[derive(Args, Debug)]
 pub struct ReportArgs {
     /// Artifact root.
     #[arg(long, default_value = "data")]
@@ -52,7 +37,7 @@ pub struct CalibrateArgs {
     pub json: bool,
 }
 
-pub fn fit(a: FitArgs) -> Result<i32> {
+pub fn fit(a: super::RunArgs) -> Result<i32> {
     let cfg = calib::fit::stage::load_config(&a.config)?;
     let store = Store::new(&a.data);
     let t0 = std::time::Instant::now();

@@ -6,6 +6,7 @@ use calib::tfm::closures::load_closures;
 use calib::tfm::scene::{BedSpec, SCENES, run_bed};
 use calib::tfm::stage::{Overrides, load_config, run_stage};
 use calib::tfm::umf::{default_velocities, run_umf};
+use super::RunArgs;
 use clap::{Args, Subcommand};
 use serde_json::json;
 use std::path::PathBuf;
@@ -78,18 +79,6 @@ pub struct UmfArgs {
     pub velocities: Option<Vec<f64>>,
     #[command(flatten)]
     pub bed: BedFlags,
-}
-
-#[derive(Args, Debug)]
-pub struct RunArgs {
-    #[arg(long)]
-    pub config: PathBuf,
-    #[arg(long)]
-    pub force: bool,
-    #[arg(long, default_value = "data")]
-    pub data: PathBuf,
-    #[arg(long)]
-    pub json: bool,
 }
 
 #[derive(Args, Debug)]

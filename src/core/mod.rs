@@ -1,4 +1,5 @@
 //! Shared foundation: errors, validation helpers, seeded rng, periodic box.
+pub mod config;
 pub mod error;
 pub mod pbox;
 pub mod progress;

@@ -159,8 +159,7 @@ impl DpmConfig {
 
 /// Reads and validates a preset file.
 pub fn load_config(path: &Path) -> Result<DpmConfig> {
-    let text = std::fs::read_to_string(path).map_err(|e| CalibError::io(path, e))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), e.to_string()))?;
+    let v = crate::core::config::read_json(path)?;
     config_from_json(&v, &path.display().to_string())
 }
 

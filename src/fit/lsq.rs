@@ -25,6 +25,9 @@ pub struct Model {
     pub f: Box<dyn Fn(&[f64], &[f64]) -> f64 + Send + Sync>,
     /// Closure-file expression template using the parameter names.
     pub expression: String,
+    /// Physical admissibility of fitted parameters: `Some(reason)` rejects
+    /// the candidate in model selection (e.g. a negative drag coefficient).
+    pub physical: Option<Box<dyn Fn(&[f64]) -> Option<String> + Send + Sync>>,
 }
 
 /// The outcome of one fit.
@@ -228,7 +231,8 @@ pub fn fit(model: &Model, data: &[Point], what: &str) -> Result<FitResult> {
 ///
 /// A candidate with k parameters is tried only when n >= 2k + 1 (two
 /// points per parameter and one degree of freedom), so sparse data never
-/// select an over-parameterised form.
+/// select an over-parameterised form; a fit whose parameters fail the
+/// model's physical check is rejected.
 pub fn select(cands: &[Model], data: &[Point], what: &str) -> Result<(usize, Vec<std::result::Result<FitResult, String>>)> {
     let n = data.len();
     let results: Vec<std::result::Result<FitResult, String>> = cands
@@ -236,9 +240,13 @@ pub fn select(cands: &[Model], data: &[Point], what: &str) -> Result<(usize, Vec
         .map(|m| {
             let k = m.params.len();
             if n < 2 * k + 1 {
-                Err(format!("{}: not tried, {n} points for {k} parameters (need {})", m.name, 2 * k + 1))
-            } else {
-                fit(m, data, what).map_err(|e| e.to_string())
+                return Err(format!("{}: not tried, {n} points for {k} parameters (need {})", m.name, 2 * k + 1));
+            }
+            let r = fit(m, data, what).map_err(|e| e.to_string())?;
+            let p: Vec<f64> = r.params.iter().map(|(_, v)| *v).collect();
+            match m.physical.as_ref().and_then(|chk| chk(&p)) {
+                Some(why) => Err(format!("{}: rejected as unphysical ({why})", m.name)),
+                None => Ok(r),
             }
         })
         .collect();
@@ -270,6 +278,7 @@ mod tests {
                 p[0] * x[0] / (e * e) + e * e * (1.0 + p[1] * x[0].sqrt())
             }),
             expression: String::new(),
+            physical: None,
         }
     }
 
@@ -317,6 +326,7 @@ mod tests {
             start: vec![1.0, 1.0],
             f: Box::new(|x, p| (p[0] + p[1]) * x[0]),
             expression: String::new(),
+            physical: None,
         };
         let data: Vec<Point> = (1..=5).map(|i| Point { x: vec![i as f64], y: 3.0 * i as f64, sigma: 0.1 }).collect();
         assert!(fit(&m, &data, "test").is_err());
@@ -345,9 +355,26 @@ mod tests {
                 p[0] * x[0] / (e * e) + e * e
             }),
             expression: String::new(),
+            physical: None,
         };
         let (best, res) = select(&[one, vdh_form()], &data, "test").unwrap();
         assert_eq!(best, 1, "{res:?}");
+    }
+
+    #[test]
+    fn unphysical_candidates_are_rejected() {
+        let data: Vec<Point> = (1..=8).map(|i| Point { x: vec![i as f64], y: 2.0 * i as f64, sigma: 0.1 }).collect();
+        let lin = |name: &str, neg_ok: bool| Model {
+            name: name.into(),
+            params: vec!["a".into()],
+            start: vec![1.0],
+            f: Box::new(|x, p| p[0] * x[0]),
+            expression: String::new(),
+            physical: if neg_ok { None } else { Some(Box::new(|p: &[f64]| (p[0] > 1.5).then(|| format!("a = {} > 1.5", p[0])))) },
+        };
+        let (best, res) = select(&[lin("capped", false), lin("free", true)], &data, "test").unwrap();
+        assert_eq!(best, 1);
+        assert!(res[0].as_ref().unwrap_err().contains("unphysical"));
     }
 
     #[test]

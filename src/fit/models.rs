@@ -16,6 +16,7 @@ fn model(name: &str, params: &[(&str, f64)], f: impl Fn(&[f64], &[f64]) -> f64 +
         start: params.iter().map(|(_, v)| *v).collect(),
         f: Box::new(f),
         expression,
+        physical: None,
     }
 }
 
@@ -81,7 +82,8 @@ pub fn inertial_candidates(stokes: impl Fn(f64) -> f64 + Clone + Send + Sync + '
         let s = stokes.clone();
         let free2 = free.clone();
         let params: Vec<(&str, f64)> = free.iter().map(|&k| (["c1", "c2", "c3", "c4"][k], b[k])).collect();
-        let m = model(
+        let names: Vec<&'static str> = free.iter().map(|&k| ["c1", "c2", "c3", "c4"][k]).collect();
+        let mut m = model(
             name,
             &params,
             move |x, p| {
@@ -93,6 +95,10 @@ pub fn inertial_candidates(stokes: impl Fn(f64) -> f64 + Clone + Send + Sync + '
             },
             inertial_expression(),
         );
+        // every term of Beetstra's inertial bracket is positive
+        m.physical = Some(Box::new(move |p: &[f64]| {
+            p.iter().zip(&names).find(|(v, _)| !(**v > 0.0)).map(|(v, n)| format!("{n} = {v:.4} must be > 0"))
+        }));
         (m, free)
     };
     vec![mk("beetstra2007-form(c1)", vec![0]), mk("beetstra2007-form(c1,c3)", vec![0, 2]), mk("beetstra2007-form(c1,c2,c3)", vec![0, 1, 2])]

@@ -54,8 +54,7 @@ pub fn config_from_json(v: &Value, origin: &str) -> Result<FitConfig> {
 
 /// Reads a fit config file.
 pub fn load_config(path: &Path) -> Result<FitConfig> {
-    let text = std::fs::read_to_string(path).map_err(|e| CalibError::io(path, e))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), e.to_string()))?;
+    let v = crate::core::config::read_json(path)?;
     config_from_json(&v, &path.display().to_string())
 }
 

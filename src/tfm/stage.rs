@@ -155,8 +155,7 @@ fn default_scale() -> u32 {
 
 /// Reads and validates a config file.
 pub fn load_config(path: &Path) -> Result<TfmConfig> {
-    let text = std::fs::read_to_string(path).map_err(|e| CalibError::bad_file(path.display(), format!("cannot read: {e}")))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| CalibError::bad_file(path.display(), format!("not valid JSON: {e}")))?;
+    let v = crate::core::config::read_json(path)?;
     config_from_json(&v, &path.display().to_string())
 }
 

@@ -96,7 +96,11 @@ fn fmt_tick(v: f64, log: bool) -> String {
         // two significant figures between the powers of ten
         let mag = 10f64.powf(p.log10().floor() - 1.0);
         let r = (p / mag).round() * mag;
-        return if r >= 10.0 { format!("{r:.0}") } else { format!("{r:.1}") };
+        if !(1e-2..1e4).contains(&r) {
+            return format!("{r:.1e}");
+        }
+        let decimals = (1.0 - r.log10().floor()).max(0.0) as usize;
+        return format!("{r:.decimals$}");
     }
     if v == 0.0 {
         "0".into()
@@ -253,6 +257,9 @@ mod tests {
         assert_eq!(fmt_tick(-5.0, true), "1e-5");
         assert_eq!(fmt_tick(0.5, true), "3.2");
         assert_eq!(fmt_tick(1.5, true), "32");
+        assert_eq!(fmt_tick(-2.5, true), "3.2e-3");
+        assert_eq!(fmt_tick(-0.5, true), "0.32");
+        assert_eq!(fmt_tick(5.5, true), "3.2e5");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -61,7 +61,7 @@ pub fn section(store: &Store, out: &Path, blocks: &mut Vec<Block>, figs: &mut Ve
             let strip = dir.join("frames").join(format!("{}_strip.png", tags[i]));
             if strip.exists() && scenes[i] == "bubbling" {
                 let name = copy(&strip, out, &format!("tfm_{}_strip.png", tags[i]))?;
-                blocks.push(Block::Image(name, format!("Solids fraction snapshots of {} (dark = dense)", tags[i])));
+                blocks.push(Block::Image(name, format!("Solids fraction snapshots of {} (yellow = packed, dark blue = gas; z upwards, time left to right)", tags[i])));
             }
         }
     }
@@ -97,7 +97,8 @@ pub fn section(store: &Store, out: &Path, blocks: &mut Vec<Block>, figs: &mut Ve
         for p in names {
             let stem = p.file_name().and_then(|n| n.to_str()).unwrap_or("e.png").to_string();
             let name = copy(&p, out, &format!("tfm_{stem}"))?;
-            blocks.push(Block::Image(name, format!("Restitution and heterogeneity: the same bubbling bed side by side ({stem})")));
+            let label = stem.trim_end_matches(".png").replace("_e", ": e = ").replace("_vs: e = ", " (left four frames) against e = ");
+            blocks.push(Block::Image(name, format!("Restitution and heterogeneity, the same bubbling bed: {label} (right four); yellow = packed, dark blue = gas")));
         }
     }
     Ok(())

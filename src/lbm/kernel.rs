@@ -329,6 +329,26 @@ fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
             };
             let end = if x1 == nx { nx - 1 } else { x1 };
             let mut x = start;
+            if !p.regularized {
+                let sp = src.as_ptr();
+                while x < end {
+                    let len = (end - x).min(BLOCK);
+                    let mut sr = [sp; Q];
+                    let mut dr = [dp.0; Q];
+                    for q in 0..Q {
+                        // SAFETY: 1 <= x, x + len - 1 <= nx - 2, so the rows stay inside plane q
+                        // of src (row ys, zs) and of dst (row y, z); each fluid node is written
+                        // by exactly one slab task, and src and dst are distinct grids
+                        unsafe {
+                            sr[q] = sp.offset(off[q] + x as isize);
+                            dr[q] = dp.0.add(q * n + row + x);
+                        }
+                    }
+                    // SAFETY: see above
+                    unsafe { row_block(&sr, &dr, len, p) };
+                    x += len;
+                }
+            }
             let mut fl = [[0.0f64; LANES]; Q];
             while x + LANES <= end {
                 for q in 0..Q {
@@ -360,6 +380,135 @@ fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
             if x1 == nx && nx > 1 {
                 edge(nx - 1, &mut f);
             }
+        }
+    }
+}
+
+/// Nodes per block of the row kernel (`row_block`).
+const BLOCK: usize = 32;
+
+/// The TRT / linear collision of `collide` for `len <= BLOCK` consecutive
+/// nodes of one x row, in two unit-stride passes: (1) read the 19 source
+/// rows, form rho, j (and u, u^2, u.g) into small stack arrays; (2) for the
+/// rest population and each pair (q, q+9), re-read the two source rows (now
+/// in L1) and write the two destination rows. Every inner loop runs over x
+/// with plain loads/stores, so it vectorises across nodes. Same arithmetic
+/// as `collide` (per node, same order of operations).
+///
+/// SAFETY: `s[q]` must be valid for `len` reads and `d[q]` for `len` writes
+/// that no other thread touches; `d` must not overlap `s`.
+#[inline(always)]
+unsafe fn row_block(s: &[*const f64; Q], d: &[*mut f64; Q], len: usize, p: &KernelParams) {
+    debug_assert!(len <= BLOCK);
+    let len = len.min(BLOCK);
+    let g = p.g;
+    let (op, om) = (p.op, p.om);
+    let fp = 1.0 - 0.5 * op;
+    let fm = 1.0 - 0.5 * om;
+    let pg = proj(g);
+    let mut rho = [0.0f64; BLOCK];
+    let mut ux = [0.0f64; BLOCK];
+    let mut uy = [0.0f64; BLOCK];
+    let mut uz = [0.0f64; BLOCK];
+    let mut u2 = [0.0f64; BLOCK];
+    let mut ug = [0.0f64; BLOCK];
+    let linear = p.linear;
+    unsafe {
+        for i in 0..len {
+            let f = |q: usize| *s[q].add(i);
+            let mut r = f(0);
+            let mut dd = [0.0; 10];
+            for q in 1..10 {
+                let a = f(q);
+                let b = f(q + 9);
+                dd[q] = a - b;
+                r += a + b;
+            }
+            let jx = dd[1] + dd[4] + dd[5] + dd[6] + dd[7] + 0.5 * g[0];
+            let jy = dd[2] + dd[4] - dd[5] + dd[8] + dd[9] + 0.5 * g[1];
+            let jz = dd[3] + dd[6] - dd[7] + dd[8] - dd[9] + 0.5 * g[2];
+            rho[i] = r;
+            if linear {
+                ux[i] = jx;
+                uy[i] = jy;
+                uz[i] = jz;
+            } else {
+                let inv = 1.0 / r;
+                let (x, y, z) = (jx * inv, jy * inv, jz * inv);
+                ux[i] = x;
+                uy[i] = y;
+                uz[i] = z;
+                u2[i] = x * x + y * y + z * z;
+                ug[i] = x * g[0] + y * g[1] + z * g[2];
+            }
+        }
+        macro_rules! pairs {
+            ($body:ident) => {
+                $body!(1, |i: usize| ux[i]);
+                $body!(2, |i: usize| uy[i]);
+                $body!(3, |i: usize| uz[i]);
+                $body!(4, |i: usize| ux[i] + uy[i]);
+                $body!(5, |i: usize| ux[i] - uy[i]);
+                $body!(6, |i: usize| ux[i] + uz[i]);
+                $body!(7, |i: usize| ux[i] - uz[i]);
+                $body!(8, |i: usize| uy[i] + uz[i]);
+                $body!(9, |i: usize| uy[i] - uz[i]);
+            };
+        }
+        if linear {
+            let (s0, d0) = (s[0], d[0]);
+            for i in 0..len {
+                let f0 = *s0.add(i);
+                *d0.add(i) = f0 - op * (f0 - W[0] * rho[i]);
+            }
+            macro_rules! lin {
+                ($q:expr, $cj:expr) => {{
+                    let q = $q;
+                    let cjf = $cj;
+                    let w = W[q];
+                    let cg = pg[q];
+                    let sb = fm * 3.0 * w * cg;
+                    let (sa, sb2, da, db) = (s[q], s[q + 9], d[q], d[q + 9]);
+                    for i in 0..len {
+                        let fa = *sa.add(i);
+                        let fb = *sb2.add(i);
+                        let a = -op * (0.5 * (fa + fb) - w * rho[i]);
+                        let b = -om * (0.5 * (fa - fb) - 3.0 * w * cjf(i)) + sb;
+                        *da.add(i) = fa + (a + b);
+                        *db.add(i) = fb + (a - b);
+                    }
+                }};
+            }
+            pairs!(lin);
+        } else {
+            let (s0, d0) = (s[0], d[0]);
+            for i in 0..len {
+                let f0 = *s0.add(i);
+                *d0.add(i) = f0 - (op * (f0 - W[0] * rho[i] * (1.0 - 1.5 * u2[i])) + fp * 3.0 * W[0] * ug[i]);
+            }
+            macro_rules! nonlin {
+                ($q:expr, $cu:expr) => {{
+                    let q = $q;
+                    let cuf = $cu;
+                    let w = W[q];
+                    let cg = pg[q];
+                    let sb = fm * 3.0 * w * cg;
+                    let (sa, sb2, da, db) = (s[q], s[q + 9], d[q], d[q + 9]);
+                    for i in 0..len {
+                        let fa = *sa.add(i);
+                        let fb = *sb2.add(i);
+                        let cu = cuf(i);
+                        let r = rho[i];
+                        let ep = w * r * (1.0 + 4.5 * cu * cu - 1.5 * u2[i]);
+                        let em = 3.0 * w * r * cu;
+                        let a = -op * (0.5 * (fa + fb) - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug[i]);
+                        let b = -om * (0.5 * (fa - fb) - em) + sb;
+                        *da.add(i) = fa + (a + b);
+                        *db.add(i) = fb + (a - b);
+                    }
+                }};
+            }
+            pairs!(nonlin);
         }
     }
 }

@@ -291,175 +291,268 @@ unsafe fn slab_avx2(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams,
     slab(geom, src, dp, p, z)
 }
 
+/// `i + d` wrapped into 0..m for |d| <= 1 (no integer division).
+#[inline(always)]
+fn wrap(i: usize, d: i32, m: usize) -> usize {
+    let j = i as isize + d as isize;
+    if j < 0 {
+        (j + m as isize) as usize
+    } else if j >= m as isize {
+        (j - m as isize) as usize
+    } else {
+        j as usize
+    }
+}
+
 /// The sweep of the fluid segments of one z slab.
 #[inline(always)]
 fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
     let n = geom.cells();
     let (nx, ny, nz) = (geom.nx, geom.ny, geom.nz);
-    {
-        let segs = &geom.segments[geom.slab_start[z]..geom.slab_start[z + 1]];
-        let mut off = [0isize; Q];
+    let segs = &geom.segments[geom.slab_start[z]..geom.slab_start[z + 1]];
+    let mut off = [0isize; Q];
+    if p.regularized {
         for seg in segs {
             let y = seg.y as usize;
             for q in 0..Q {
-                let ys = (y as isize - C[q][1] as isize).rem_euclid(ny as isize) as usize;
-                let zs = (z as isize - C[q][2] as isize).rem_euclid(nz as isize) as usize;
+                let ys = wrap(y, -C[q][1], ny);
+                let zs = wrap(z, -C[q][2], nz);
                 off[q] = (q * n + nx * (ys + ny * zs)) as isize - C[q][0] as isize;
             }
             let row = nx * (y + ny * z);
-            let (x0, x1) = (seg.x0 as usize, seg.x1 as usize);
-            let mut f = [0.0f64; Q];
-            let edge = |x: usize, f: &mut [f64; Q]| {
-                for q in 0..Q {
-                    let xs = (x as isize - C[q][0] as isize).rem_euclid(nx as isize);
-                    let i = (off[q] + C[q][0] as isize + xs) as usize;
-                    f[q] = src[i];
-                }
-                collide(f, p);
-                for q in 0..Q {
-                    // SAFETY: each fluid node is written by exactly one slab task
-                    unsafe { *dp.0.add(q * n + row + x) = f[q] };
-                }
-            };
-            let start = if x0 == 0 {
-                edge(0, &mut f);
-                1
-            } else {
-                x0
-            };
-            let end = if x1 == nx { nx - 1 } else { x1 };
-            let mut x = start;
-            if !p.regularized {
-                let sp = src.as_ptr();
-                while x < end {
-                    let len = (end - x).min(BLOCK);
-                    let mut sr = [sp; Q];
-                    let mut dr = [dp.0; Q];
-                    for q in 0..Q {
-                        // SAFETY: 1 <= x, x + len - 1 <= nx - 2, so the rows stay inside plane q
-                        // of src (row ys, zs) and of dst (row y, z); each fluid node is written
-                        // by exactly one slab task, and src and dst are distinct grids
-                        unsafe {
-                            sr[q] = sp.offset(off[q] + x as isize);
-                            dr[q] = dp.0.add(q * n + row + x);
-                        }
-                    }
-                    // SAFETY: see above
-                    unsafe { row_block(&sr, &dr, len, p) };
-                    x += len;
-                }
-            }
-            let mut fl = [[0.0f64; LANES]; Q];
-            while x + LANES <= end {
-                for q in 0..Q {
-                    for l in 0..LANES {
-                        // SAFETY: 1 <= x + l <= nx - 2, so off[q] + x + l lies in row ys, zs of plane q
-                        fl[q][l] = unsafe { *src.get_unchecked((off[q] + (x + l) as isize) as usize) };
-                    }
-                }
-                collide_lanes(&mut fl, p);
-                for q in 0..Q {
-                    for l in 0..LANES {
-                        // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
-                        unsafe { *dp.0.add(q * n + row + x + l) = fl[q][l] };
-                    }
-                }
-                x += LANES;
-            }
-            for x in x..end {
-                for q in 0..Q {
-                    // SAFETY: 1 <= x <= nx - 2 here, so off[q] + x lies in row ys, zs of plane q
-                    f[q] = unsafe { *src.get_unchecked((off[q] + x as isize) as usize) };
-                }
-                collide(&mut f, p);
-                for q in 0..Q {
-                    // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
-                    unsafe { *dp.0.add(q * n + row + x) = f[q] };
-                }
-            }
-            if x1 == nx && nx > 1 {
-                edge(nx - 1, &mut f);
-            }
+            slab_row_lanes(src, dp, n, nx, &off, row, seg.x0 as usize, seg.x1 as usize, p);
         }
+        return;
+    }
+    let mut mom = Mom { rho: [0.0; CHUNK], ux: [0.0; CHUNK], uy: [0.0; CHUNK], uz: [0.0; CHUNK], u2: [0.0; CHUNK], ug: [0.0; CHUNK] };
+    let mut runs = [Run { off, x: 0, dst: 0, len: 0, m: 0 }; MAXRUNS];
+    let (mut nruns, mut used) = (0usize, 0usize);
+    // SAFETY (for every chunk_collide below): each run's source rows are
+    // row ys, zs of plane q (x wrapped for the edge nodes), in bounds; its
+    // destination nodes are fluid nodes of row y, z of this slab, written by
+    // this task only; src and dst are distinct grids.
+    macro_rules! push {
+        ($off:expr, $row:expr, $x:expr, $len:expr) => {{
+            let (mut x, end) = ($x, $x + $len);
+            while x < end {
+                let len = (end - x).min(CHUNK - used);
+                runs[nruns] = Run { off: $off, x, dst: $row + x, len, m: used };
+                nruns += 1;
+                used += len;
+                x += len;
+                if used == CHUNK || nruns == MAXRUNS {
+                    unsafe { chunk_collide(src.as_ptr(), dp.0, n, &runs[..nruns], &mut mom, p) };
+                    nruns = 0;
+                    used = 0;
+                }
+            }
+        }};
+    }
+    for seg in segs {
+        let y = seg.y as usize;
+        for q in 0..Q {
+            let ys = wrap(y, -C[q][1], ny);
+            let zs = wrap(z, -C[q][2], nz);
+            off[q] = (q * n + nx * (ys + ny * zs)) as isize - C[q][0] as isize;
+        }
+        let row_of = nx * (y + ny * z);
+        let (x0, x1) = (seg.x0 as usize, seg.x1 as usize);
+        // edge nodes: source x wrapped periodically, folded into the offsets
+        let edge_off = |x: usize| -> [isize; Q] {
+            let mut o = off;
+            for q in 0..Q {
+                let xs = wrap(x, -C[q][0], nx);
+                o[q] += C[q][0] as isize + xs as isize - x as isize;
+            }
+            o
+        };
+        let start = if x0 == 0 {
+            push!(edge_off(0), row_of, 0, 1);
+            1
+        } else {
+            x0
+        };
+        let end = if x1 == nx { nx - 1 } else { x1 }.max(start);
+        push!(off, row_of, start, end - start);
+        if x1 == nx && nx > 1 {
+            push!(edge_off(nx - 1), row_of, nx - 1, 1);
+        }
+    }
+    if nruns > 0 {
+        unsafe { chunk_collide(src.as_ptr(), dp.0, n, &runs[..nruns], &mut mom, p) };
     }
 }
 
-/// Nodes per block of the row kernel (`row_block`).
-const BLOCK: usize = 32;
-
-/// The TRT / linear collision of `collide` for `len <= BLOCK` consecutive
-/// nodes of one x row, in two unit-stride passes: (1) read the 19 source
-/// rows, form rho, j (and u, u^2, u.g) into small stack arrays; (2) for the
-/// rest population and each pair (q, q+9), re-read the two source rows (now
-/// in L1) and write the two destination rows. Every inner loop runs over x
-/// with plain loads/stores, so it vectorises across nodes. Same arithmetic
-/// as `collide` (per node, same order of operations).
-///
-/// SAFETY: `s[q]` must be valid for `len` reads and `d[q]` for `len` writes
-/// that no other thread touches; `d` must not overlap `s`.
+/// One fluid segment x0..x1 of a row, LANES nodes at a time (the
+/// regularised collision).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn row_block(s: &[*const f64; Q], d: &[*mut f64; Q], len: usize, p: &KernelParams) {
-    debug_assert!(len <= BLOCK);
-    let len = len.min(BLOCK);
+fn slab_row_lanes(src: &[f64], dp: SyncPtr, n: usize, nx: usize, off: &[isize; Q], row: usize, x0: usize, x1: usize, p: &KernelParams) {
+    let mut f = [0.0f64; Q];
+    let edge = |x: usize, f: &mut [f64; Q]| {
+        for q in 0..Q {
+            let xs = wrap(x, -C[q][0], nx) as isize;
+            let i = (off[q] + C[q][0] as isize + xs) as usize;
+            f[q] = src[i];
+        }
+        collide(f, p);
+        for q in 0..Q {
+            // SAFETY: each fluid node is written by exactly one slab task
+            unsafe { *dp.0.add(q * n + row + x) = f[q] };
+        }
+    };
+    let start = if x0 == 0 {
+        edge(0, &mut f);
+        1
+    } else {
+        x0
+    };
+    let end = if x1 == nx { nx - 1 } else { x1 };
+    let mut x = start;
+    let mut fl = [[0.0f64; LANES]; Q];
+    while x + LANES <= end {
+        for q in 0..Q {
+            for l in 0..LANES {
+                // SAFETY: 1 <= x + l <= nx - 2, so off[q] + x + l lies in row ys, zs of plane q
+                fl[q][l] = unsafe { *src.get_unchecked((off[q] + (x + l) as isize) as usize) };
+            }
+        }
+        collide_lanes(&mut fl, p);
+        for q in 0..Q {
+            for l in 0..LANES {
+                // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
+                unsafe { *dp.0.add(q * n + row + x + l) = fl[q][l] };
+            }
+        }
+        x += LANES;
+    }
+    for x in x..end {
+        for q in 0..Q {
+            // SAFETY: 1 <= x <= nx - 2 here, so off[q] + x lies in row ys, zs of plane q
+            f[q] = unsafe { *src.get_unchecked((off[q] + x as isize) as usize) };
+        }
+        collide(&mut f, p);
+        for q in 0..Q {
+            // SAFETY: each fluid node is written by exactly one slab task; index < Q*n
+            unsafe { *dp.0.add(q * n + row + x) = f[q] };
+        }
+    }
+    if x1 == nx && nx > 1 {
+        edge(nx - 1, &mut f);
+    }
+}
+
+/// Nodes per chunk of the chunked kernel (several x runs of one slab).
+const CHUNK: usize = 1024;
+/// Runs per chunk.
+const MAXRUNS: usize = 64;
+
+/// One contiguous x run of fluid nodes: source index of node x of plane q is
+/// off[q] + x; destination index q*n + dst + i for i < len; moments at m + i.
+#[derive(Clone, Copy)]
+struct Run {
+    off: [isize; Q],
+    x: usize,
+    dst: usize,
+    len: usize,
+    m: usize,
+}
+
+/// Per-node moments of one chunk.
+struct Mom {
+    rho: [f64; CHUNK],
+    ux: [f64; CHUNK],
+    uy: [f64; CHUNK],
+    uz: [f64; CHUNK],
+    u2: [f64; CHUNK],
+    ug: [f64; CHUNK],
+}
+
+/// The TRT / linear collision of `collide` for a chunk of x runs, in
+/// unit-stride passes: (1) read the 19 source rows of every run, form rho, j
+/// (and u, u^2, u.g) into the chunk's moment arrays; (2) for the rest
+/// population and then each pair (q, q+9), re-read the two source rows (now
+/// in cache) and write the two destination rows of every run. Pass 2 thus
+/// streams only four arrays at a time. Same arithmetic as `collide` (per node,
+/// same order of operations).
+///
+/// SAFETY: every run must lie inside the grids (source reads and destination
+/// writes in bounds), the destination nodes are written by this task only,
+/// and src and dst are distinct grids.
+#[inline(always)]
+unsafe fn chunk_collide(sp: *const f64, dp: *mut f64, n: usize, runs: &[Run], mom: &mut Mom, p: &KernelParams) {
     let g = p.g;
     let (op, om) = (p.op, p.om);
     let fp = 1.0 - 0.5 * op;
     let fm = 1.0 - 0.5 * om;
     let pg = proj(g);
-    let mut rho = [0.0f64; BLOCK];
-    let mut ux = [0.0f64; BLOCK];
-    let mut uy = [0.0f64; BLOCK];
-    let mut uz = [0.0f64; BLOCK];
-    let mut u2 = [0.0f64; BLOCK];
-    let mut ug = [0.0f64; BLOCK];
     let linear = p.linear;
     unsafe {
-        for i in 0..len {
-            let f = |q: usize| *s[q].add(i);
-            let mut r = f(0);
-            let mut dd = [0.0; 10];
-            for q in 1..10 {
-                let a = f(q);
-                let b = f(q + 9);
-                dd[q] = a - b;
-                r += a + b;
+        for r in runs {
+            let len = r.len;
+            let mut s = [sp; Q];
+            for q in 0..Q {
+                s[q] = sp.offset(r.off[q] + r.x as isize);
             }
-            let jx = dd[1] + dd[4] + dd[5] + dd[6] + dd[7] + 0.5 * g[0];
-            let jy = dd[2] + dd[4] - dd[5] + dd[8] + dd[9] + 0.5 * g[1];
-            let jz = dd[3] + dd[6] - dd[7] + dd[8] - dd[9] + 0.5 * g[2];
-            rho[i] = r;
-            if linear {
-                ux[i] = jx;
-                uy[i] = jy;
-                uz[i] = jz;
-            } else {
-                let inv = 1.0 / r;
-                let (x, y, z) = (jx * inv, jy * inv, jz * inv);
-                ux[i] = x;
-                uy[i] = y;
-                uz[i] = z;
-                u2[i] = x * x + y * y + z * z;
-                ug[i] = x * g[0] + y * g[1] + z * g[2];
+            let rho = &mut mom.rho[r.m..r.m + len];
+            let ux = &mut mom.ux[r.m..r.m + len];
+            let uy = &mut mom.uy[r.m..r.m + len];
+            let uz = &mut mom.uz[r.m..r.m + len];
+            let u2 = &mut mom.u2[r.m..r.m + len];
+            let ug = &mut mom.ug[r.m..r.m + len];
+            for i in 0..len {
+                let f = |q: usize| *s[q].add(i);
+                let mut rr = f(0);
+                let mut dd = [0.0; 10];
+                for q in 1..10 {
+                    let a = f(q);
+                    let b = f(q + 9);
+                    dd[q] = a - b;
+                    rr += a + b;
+                }
+                let jx = dd[1] + dd[4] + dd[5] + dd[6] + dd[7] + 0.5 * g[0];
+                let jy = dd[2] + dd[4] - dd[5] + dd[8] + dd[9] + 0.5 * g[1];
+                let jz = dd[3] + dd[6] - dd[7] + dd[8] - dd[9] + 0.5 * g[2];
+                rho[i] = rr;
+                if linear {
+                    ux[i] = jx;
+                    uy[i] = jy;
+                    uz[i] = jz;
+                } else {
+                    let inv = 1.0 / rr;
+                    let (x, y, z) = (jx * inv, jy * inv, jz * inv);
+                    ux[i] = x;
+                    uy[i] = y;
+                    uz[i] = z;
+                    u2[i] = x * x + y * y + z * z;
+                    ug[i] = x * g[0] + y * g[1] + z * g[2];
+                }
             }
         }
+        let mom = &*mom;
         macro_rules! pairs {
             ($body:ident) => {
-                $body!(1, |i: usize| ux[i]);
-                $body!(2, |i: usize| uy[i]);
-                $body!(3, |i: usize| uz[i]);
-                $body!(4, |i: usize| ux[i] + uy[i]);
-                $body!(5, |i: usize| ux[i] - uy[i]);
-                $body!(6, |i: usize| ux[i] + uz[i]);
-                $body!(7, |i: usize| ux[i] - uz[i]);
-                $body!(8, |i: usize| uy[i] + uz[i]);
-                $body!(9, |i: usize| uy[i] - uz[i]);
+                $body!(1, |ux: &[f64], _uy: &[f64], _uz: &[f64], i: usize| ux[i]);
+                $body!(2, |_ux: &[f64], uy: &[f64], _uz: &[f64], i: usize| uy[i]);
+                $body!(3, |_ux: &[f64], _uy: &[f64], uz: &[f64], i: usize| uz[i]);
+                $body!(4, |ux: &[f64], uy: &[f64], _uz: &[f64], i: usize| ux[i] + uy[i]);
+                $body!(5, |ux: &[f64], uy: &[f64], _uz: &[f64], i: usize| ux[i] - uy[i]);
+                $body!(6, |ux: &[f64], _uy: &[f64], uz: &[f64], i: usize| ux[i] + uz[i]);
+                $body!(7, |ux: &[f64], _uy: &[f64], uz: &[f64], i: usize| ux[i] - uz[i]);
+                $body!(8, |_ux: &[f64], uy: &[f64], uz: &[f64], i: usize| uy[i] + uz[i]);
+                $body!(9, |_ux: &[f64], uy: &[f64], uz: &[f64], i: usize| uy[i] - uz[i]);
             };
         }
         if linear {
-            let (s0, d0) = (s[0], d[0]);
-            for i in 0..len {
-                let f0 = *s0.add(i);
-                *d0.add(i) = f0 - op * (f0 - W[0] * rho[i]);
+            for r in runs {
+                let len = r.len;
+                let s0 = sp.offset(r.off[0] + r.x as isize);
+                let d0 = dp.add(r.dst);
+                let rho = &mom.rho[r.m..r.m + len];
+                for i in 0..len {
+                    let f0 = *s0.add(i);
+                    *d0.add(i) = f0 - op * (f0 - W[0] * rho[i]);
+                }
             }
             macro_rules! lin {
                 ($q:expr, $cj:expr) => {{
@@ -468,23 +561,40 @@ unsafe fn row_block(s: &[*const f64; Q], d: &[*mut f64; Q], len: usize, p: &Kern
                     let w = W[q];
                     let cg = pg[q];
                     let sb = fm * 3.0 * w * cg;
-                    let (sa, sb2, da, db) = (s[q], s[q + 9], d[q], d[q + 9]);
-                    for i in 0..len {
-                        let fa = *sa.add(i);
-                        let fb = *sb2.add(i);
-                        let a = -op * (0.5 * (fa + fb) - w * rho[i]);
-                        let b = -om * (0.5 * (fa - fb) - 3.0 * w * cjf(i)) + sb;
-                        *da.add(i) = fa + (a + b);
-                        *db.add(i) = fb + (a - b);
+                    for r in runs {
+                        let len = r.len;
+                        let sa = sp.offset(r.off[q] + r.x as isize);
+                        let sb2 = sp.offset(r.off[q + 9] + r.x as isize);
+                        let da = dp.add(q * n + r.dst);
+                        let db = dp.add((q + 9) * n + r.dst);
+                        let rho = &mom.rho[r.m..r.m + len];
+                        let ux = &mom.ux[r.m..r.m + len];
+                        let uy = &mom.uy[r.m..r.m + len];
+                        let uz = &mom.uz[r.m..r.m + len];
+                        for i in 0..len {
+                            let fa = *sa.add(i);
+                            let fb = *sb2.add(i);
+                            let a = -op * (0.5 * (fa + fb) - w * rho[i]);
+                            let b = -om * (0.5 * (fa - fb) - 3.0 * w * cjf(ux, uy, uz, i)) + sb;
+                            *da.add(i) = fa + (a + b);
+                            *db.add(i) = fb + (a - b);
+                        }
                     }
                 }};
             }
             pairs!(lin);
         } else {
-            let (s0, d0) = (s[0], d[0]);
-            for i in 0..len {
-                let f0 = *s0.add(i);
-                *d0.add(i) = f0 - (op * (f0 - W[0] * rho[i] * (1.0 - 1.5 * u2[i])) + fp * 3.0 * W[0] * ug[i]);
+            for r in runs {
+                let len = r.len;
+                let s0 = sp.offset(r.off[0] + r.x as isize);
+                let d0 = dp.add(r.dst);
+                let rho = &mom.rho[r.m..r.m + len];
+                let u2 = &mom.u2[r.m..r.m + len];
+                let ug = &mom.ug[r.m..r.m + len];
+                for i in 0..len {
+                    let f0 = *s0.add(i);
+                    *d0.add(i) = f0 - (op * (f0 - W[0] * rho[i] * (1.0 - 1.5 * u2[i])) + fp * 3.0 * W[0] * ug[i]);
+                }
             }
             macro_rules! nonlin {
                 ($q:expr, $cu:expr) => {{
@@ -493,18 +603,30 @@ unsafe fn row_block(s: &[*const f64; Q], d: &[*mut f64; Q], len: usize, p: &Kern
                     let w = W[q];
                     let cg = pg[q];
                     let sb = fm * 3.0 * w * cg;
-                    let (sa, sb2, da, db) = (s[q], s[q + 9], d[q], d[q + 9]);
-                    for i in 0..len {
-                        let fa = *sa.add(i);
-                        let fb = *sb2.add(i);
-                        let cu = cuf(i);
-                        let r = rho[i];
-                        let ep = w * r * (1.0 + 4.5 * cu * cu - 1.5 * u2[i]);
-                        let em = 3.0 * w * r * cu;
-                        let a = -op * (0.5 * (fa + fb) - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug[i]);
-                        let b = -om * (0.5 * (fa - fb) - em) + sb;
-                        *da.add(i) = fa + (a + b);
-                        *db.add(i) = fb + (a - b);
+                    for r in runs {
+                        let len = r.len;
+                        let sa = sp.offset(r.off[q] + r.x as isize);
+                        let sb2 = sp.offset(r.off[q + 9] + r.x as isize);
+                        let da = dp.add(q * n + r.dst);
+                        let db = dp.add((q + 9) * n + r.dst);
+                        let rho = &mom.rho[r.m..r.m + len];
+                        let ux = &mom.ux[r.m..r.m + len];
+                        let uy = &mom.uy[r.m..r.m + len];
+                        let uz = &mom.uz[r.m..r.m + len];
+                        let u2 = &mom.u2[r.m..r.m + len];
+                        let ug = &mom.ug[r.m..r.m + len];
+                        for i in 0..len {
+                            let fa = *sa.add(i);
+                            let fb = *sb2.add(i);
+                            let cu = cuf(ux, uy, uz, i);
+                            let rr = rho[i];
+                            let ep = w * rr * (1.0 + 4.5 * cu * cu - 1.5 * u2[i]);
+                            let em = 3.0 * w * rr * cu;
+                            let a = -op * (0.5 * (fa + fb) - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug[i]);
+                            let b = -om * (0.5 * (fa - fb) - em) + sb;
+                            *da.add(i) = fa + (a + b);
+                            *db.add(i) = fb + (a - b);
+                        }
                     }
                 }};
             }

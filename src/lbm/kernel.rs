@@ -5,6 +5,15 @@
 //! into the solid neighbour's slot ("ghost fill", see `boundary.rs` logic in
 //! `Solver::fill_ghosts`), so the sweep itself is uniform.
 //!
+//! Sweep order (TRT / linear): the fluid x runs of a slab are gathered into
+//! chunks of up to CHUNK nodes (the two x-edge nodes of a row become runs of
+//! one node whose source offsets carry the periodic wrap). Per chunk, pass 1
+//! streams the 19 source rows once and stores rho, u (and u^2, u.g); pass 2
+//! then handles the rest population and one pair (q, q+9) at a time over the
+//! whole chunk, re-reading two source rows from cache and writing two
+//! destination rows. All inner loops are unit-stride over x and vectorise.
+//! The regularised collision keeps the per-row LANES path.
+//!
 //! Collision (per node, Guo forcing, TRT with pairs (q, q+9)):
 //!   rho = sum f, j = sum c f + g/2, u = j/rho;
 //!   e+_q = w rho (1 + 9/2 (c.u)^2 - 3/2 u^2), e-_q = 3 w rho c.u;

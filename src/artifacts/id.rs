@@ -3,14 +3,18 @@
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
-/// Crate version plus git commit when the build had one.
+/// The code version that artifact ids depend on: crate version plus a
+/// content hash of the sources (src/, Cargo.toml, Cargo.lock) taken at
+/// build time, so a commit that changes only docs or configs keeps every
+/// artifact valid while any code change gives new ids.
 pub fn code_version() -> String {
-    let commit = env!("CALIB_GIT_COMMIT");
-    if commit.is_empty() {
-        env!("CARGO_PKG_VERSION").to_string()
-    } else {
-        format!("{}+{}", env!("CARGO_PKG_VERSION"), commit)
-    }
+    format!("{}+src.{}", env!("CARGO_PKG_VERSION"), env!("CALIB_SOURCE_HASH"))
+}
+
+/// The git commit the binary was built from ("" outside a checkout),
+/// recorded in manifests for provenance.
+pub fn git_commit() -> &'static str {
+    env!("CALIB_GIT_COMMIT")
 }
 
 /// Lower-case hex sha256 of `bytes`.

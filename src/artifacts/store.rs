@@ -249,6 +249,7 @@ impl ArtifactWriter {
             "id": self.id,
             "created": now_rfc3339(),
             "code_version": code_version(),
+            "git_commit": super::id::git_commit(),
             "config": self.config,
             "inputs": inputs,
             "files": files,

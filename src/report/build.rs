@@ -6,8 +6,7 @@
 
 use super::html::{Block, html, markdown};
 use super::plot::{Chart, PALETTE, Series};
-use crate::artifacts::{Table, atomic_write};
-use crate::artifacts::Store;
+use crate::artifacts::{Store, Table, atomic_write};
 use crate::closures::file::ClosureSet;
 use crate::closures::{drag, solids};
 use crate::core::{CalibError, Result};
@@ -90,8 +89,7 @@ fn drag_section(ctx: &mut Ctx, lbm: &Path, closures: Option<&ClosureSet>, blocks
     series.push(law("Ergun", PALETTE[4], &|p| drag::ergun(p, 0.0), false));
     series.push(law("Wen-Yu (n = 2.65)", PALETTE[3], &|p| drag::wen_yu(p, 0.0, 2.65), false));
     series.push(law("Carman", PALETTE[7], &drag::carman, true));
-    for (k, (l, c)) in [("random", 1usize), ("sc", 2), ("bcc", 6), ("fcc", 3)].iter().enumerate() {
-        let _ = k;
+    for (l, c) in [("random", 1usize), ("sc", 2), ("bcc", 6), ("fcc", 3)].iter() {
         let pts: Vec<(f64, f64, f64)> = rows.iter().filter(|&&i| lat[i] == *l && comp[i] == "mono" && re[i] == 0.0).map(|&i| (phi[i], f[i], fe[i])).collect();
         if !pts.is_empty() {
             series.push(Series::points(&format!("LBM {l} (d -> inf)"), PALETTE[*c], pts));
@@ -262,8 +260,6 @@ fn cost_section(ctx: &mut Ctx, lbm: Option<&Path>, dpm: Option<&Path>, blocks: &
             let tt = t.f64s("production_time").unwrap_or_default();
             let ye = t.f64s("y_err").unwrap_or_default();
             let me = t.f64s("mu_over_mu0_err").unwrap_or_default();
-            let phi = t.f64s("phi").unwrap_or_default();
-            let e = t.f64s("e").unwrap_or_default();
             let mut s = vec![
                 Series::points("relative error of y", PALETTE[1], (0..t.rows()).filter(|&i| ye[i] > 0.0).map(|i| (tt[i], ye[i], 0.0)).collect()),
                 Series::points("relative error of mu/mu0", PALETTE[5], (0..t.rows()).filter(|&i| me[i] > 0.0).map(|i| (tt[i], me[i], 0.0)).collect()),
@@ -275,7 +271,6 @@ fn cost_section(ctx: &mut Ctx, lbm: Option<&Path>, dpm: Option<&Path>, blocks: &
                     s.push(Series::dashed("1/sqrt(t)", PALETTE[7], loggrid(tmin, tmax, 20).into_iter().map(|x| (x, y0 * (tmin / x).sqrt())).collect()));
                 }
             }
-            let _ = (phi, e);
             let chart = Chart { title: "DPM: statistical error against production time".into(), xlabel: "production time (reduced units d sqrt(m/theta))".into(), ylabel: "relative error bar".into(), xlog: true, ylog: true, series: s };
             ctx.fig(&chart, "dpm_error_vs_time", "Block-averaging error bars of y and mu/mu0 against production time, all cases", blocks)?;
         }

@@ -35,7 +35,7 @@ fn stiff(collision: Collision) -> calib::lbm::CaseResult {
 /// with converged = false and a message; a reported F is never NaN.
 #[test]
 fn tau_near_half_at_high_re_stops_cleanly() {
-    for col in [Collision::Bgk, Collision::Trt] {
+    for col in [Collision::Bgk, Collision::Trt, Collision::Rr] {
         let r = stiff(col);
         eprintln!("{col:?} tau 0.501 Re 300: converged {} F {:?} steps {} msg {}", r.converged, r.f, r.steps, r.message);
         if r.converged {

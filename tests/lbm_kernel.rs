@@ -57,6 +57,8 @@ fn fast_kernel_matches_reference() {
         (Boundary::Bounceback, true, Collision::Bgk),
         (Boundary::Cli, false, Collision::Trt),
         (Boundary::Bouzidi, false, Collision::Reg),
+        (Boundary::Bouzidi, false, Collision::Rr),
+        (Boundary::Bounceback, true, Collision::Rr),
         (Boundary::Cli, false, Collision::Bgk),
     ] {
         let d = compare(b, lin, c);

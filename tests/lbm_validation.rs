@@ -160,3 +160,28 @@ fn random_finite_re_tau_minus_cap_within_15_percent_of_beetstra() {
     assert!(r.magic < 0.1875 && r.stokes_ratio < 1.0 && r.stokes_ratio > 0.85);
     assert!((r.f.unwrap() / want - 1.0).abs() < 0.15);
 }
+
+/// The recursive regularised collision holds the case where TRT with
+/// Lambda = 3/16 diverges (phi 0.4, Re 50, d = 12, tau = 0.52) without any
+/// cap; its wall sits at Lambda = (tau - 1/2)/2, which the Stokes calibration
+/// with its own linear form at the same tau corrects (ratio about 0.70).
+/// Measured: +7.5 % from Beetstra et al. (2007); tolerance 15 %.
+#[test]
+fn random_finite_re_recursive_regularised_within_15_percent_of_beetstra() {
+    let mut c = CaseConfig::new(Lattice::Random, 0.4, 12.0, 50.0);
+    c.boundary = Boundary::Bounceback;
+    c.collision = Collision::Rr;
+    c.n_spheres = 16;
+    c.u_lattice = 0.05;
+    c.tol = 1e-3;
+    c.max_steps = 20000;
+    let r = run_case(&c).unwrap();
+    let want = calib::closures::drag::beetstra2007(r.phi, 50.0);
+    eprintln!(
+        "RR random phi 0.4 Re {:.2}: F {:?} (Beetstra {want:.3}), tau {:.4}, Stokes ratio {:.4}, steps {}",
+        r.re, r.f, r.tau, r.stokes_ratio, r.steps
+    );
+    assert!(r.converged, "{}", r.message);
+    assert!(r.tau < 0.525 && r.stokes_ratio < 0.8 && r.stokes_ratio > 0.6);
+    assert!((r.f.unwrap() / want - 1.0).abs() < 0.15);
+}

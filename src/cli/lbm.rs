@@ -31,6 +31,7 @@ pub enum CollisionArg {
     Trt,
     Bgk,
     Reg,
+    Rr,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -122,6 +123,7 @@ fn case_config(a: &CaseArgs) -> CaseConfig {
         CollisionArg::Trt => Collision::Trt,
         CollisionArg::Bgk => Collision::Bgk,
         CollisionArg::Reg => Collision::Reg,
+        CollisionArg::Rr => Collision::Rr,
     };
     c.boundary = match a.boundary {
         BoundaryArg::Bounceback => Boundary::Bounceback,

@@ -376,7 +376,12 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
     let us0 = if linear { 1e-3 } else { cfg.re * nu / dm };
     let f_est = drag::beetstra2007(phi.min(0.6), cfg.re);
     let mut g = f_est * 3.0 * PI * nu * dm * us0 * n_eq / nf;
+    // the Lambda the wall sees: lowered by the tau- cap (TRT), or the
+    // recursive regularised collision's (tau - 1/2)/2 (its Stokes limit is TRT
+    // with omega- = 1); a value below the configured magic is calibrated by
+    // two TRT Stokes runs on the same geometry (below)
     let magic = match cfg.tau_minus_max {
+        _ if !linear && cfg.collision == Collision::Rr => (tau - 0.5) * 0.5,
         Some(tm) if !linear && cfg.collision != Collision::Bgk => cfg.magic.min((tau - 0.5) * (tm - 0.5)),
         _ => cfg.magic,
     };
@@ -578,21 +583,28 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
                 res.species.push(SpeciesResult { y_i: geom.spheres[sel[0]].diameter / dm, fi_over_f: m / f, n: sel.len() });
             }
         }
-        if magic < cfg.magic && converged {
-            // Stokes calibration of the Lambda change on the same geometry
-            let mut stokes = |m: f64| -> Result<Option<f64>> {
+        if (magic != cfg.magic || cfg.collision == Collision::Rr) && !linear && converged {
+            // Stokes calibration of the wall position on the same geometry:
+            // F0 of TRT with the configured Lambda over F0 of the scheme the
+            // run used (TRT with the lowered Lambda at tau = 1, where only
+            // Lambda matters; the RR collision in its linear form at the run's
+            // own tau, since its reset even ghosts make the Stokes solution
+            // depend on tau as well)
+            let rr = cfg.collision == Collision::Rr;
+            let mut stokes = |m: f64, own: bool| -> Result<Option<f64>> {
                 let mut c = cfg.clone();
                 c.re = 0.0;
-                c.tau = None;
+                c.tau = if own { Some(tau) } else { None };
                 c.magic = m;
                 c.tau_minus_max = None;
+                c.collision = if own { Collision::Rr } else { Collision::Trt };
                 c.tol = cfg.tol.min(1e-4);
                 let r = run_case(&c)?;
                 res.wall_s += r.wall_s;
                 res.cell_updates += r.cell_updates;
                 Ok(if r.converged { r.f } else { None })
             };
-            match (stokes(cfg.magic)?, stokes(magic)?) {
+            match (stokes(cfg.magic, false)?, stokes(magic, rr)?) {
                 (Some(a), Some(b)) => {
                     let ratio = a / b;
                     res.stokes_ratio = ratio;
@@ -601,7 +613,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
                 }
                 _ => {
                     res.converged = false;
-                    res.message = "the Stokes calibration runs of the tau- cap did not converge".into();
+                    res.message = "the Stokes calibration runs of the wall position did not converge".into();
                 }
             }
             res.mlups = res.cell_updates / res.wall_s.max(1e-9) / 1e6;

@@ -48,6 +48,10 @@ pub struct KernelParams {
     /// reset) before relaxing with omega+; the antisymmetric part relaxes with
     /// omega- as in TRT, so Lambda keeps its meaning
     pub regularized: bool,
+    /// recursive regularised collision (`rr_collide`): the whole
+    /// non-equilibrium is rebuilt from its second-order Hermite moments and
+    /// their recursive third-order continuation, equilibrium to third order
+    pub recursive: bool,
 }
 
 /// A grid pointer shared by parallel tasks that write disjoint slots (the
@@ -60,7 +64,7 @@ unsafe impl Send for SyncPtr {}
 /// c_q . v for the nine positive velocities q = 1..=9 (index 0 unused),
 /// written out so that no multiplication by a zero component is executed.
 #[inline(always)]
-fn proj(v: [f64; 3]) -> [f64; 10] {
+pub(super) fn proj(v: [f64; 3]) -> [f64; 10] {
     let [x, y, z] = v;
     [0.0, x, y, z, x + y, x - y, x + z, x - z, y + z, y - z]
 }
@@ -68,6 +72,9 @@ fn proj(v: [f64; 3]) -> [f64; 10] {
 /// Collides one node in place (fin -> post-collision values).
 #[inline(always)]
 pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
+    if p.recursive {
+        return super::rr::rr_collide(f, p);
+    }
     let mut rho = f[0];
     let mut d = [0.0; 10];
     let mut s = [0.0; 10];
@@ -175,7 +182,7 @@ pub const LANES: usize = 4;
 #[inline(always)]
 pub fn collide_lanes(f: &mut [[f64; LANES]; Q], p: &KernelParams) {
     const L: usize = LANES;
-    if p.regularized {
+    if p.regularized || p.recursive {
         for l in 0..L {
             let mut g = [0.0; Q];
             for q in 0..Q {
@@ -335,7 +342,7 @@ fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
     let mut off = [0isize; Q];
     // the regularised collision takes the per-node path (collide); the
     // chunked fast path is plain TRT/BGK
-    if p.regularized {
+    if p.regularized || p.recursive {
         for seg in segs {
             let y = seg.y as usize;
             for q in 0..Q {

@@ -23,6 +23,7 @@ pub mod kernel;
 pub mod lattice;
 pub mod packing;
 pub mod reference;
+pub mod rr;
 pub mod solver;
 pub mod stage;
 

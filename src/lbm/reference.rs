@@ -76,6 +76,10 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
                 W[q] * (3.0 * (cg - ug) + 9.0 * cu * cg)
             }
         };
+        if p.recursive {
+            rr_reference(&f, p, &mut |q, v| dst[q * n + i] = v);
+            continue;
+        }
         if p.regularized {
             // regularised TRT: f* = e+ + (1 - w+) w_q 9/2 Q_q:N + (1 - w+/2) S+ + f- - w- (f- - e-) + (1 - w-/2) S-
             let mut nn = [[0.0; 3]; 3];
@@ -117,5 +121,66 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
             let sm = 0.5 * (src_term(q) - src_term(o));
             dst[q * n + i] = f[q] - p.op * (fp - ep) - p.om * (fm - em) + (1.0 - 0.5 * p.op) * sp + (1.0 - 0.5 * p.om) * sm;
         }
+    }
+}
+
+/// The recursive regularised collision written from its definition, with
+/// generic Hermite tensors: f* = f_eq(rho, u) + (1 - w) f_neq + (1 - w/2) F
+/// projected on the D3Q19 basis {1, c, H2, H+_k, H-_k}, where f_neq has the
+/// first-order part -g/2 and the second- and third-order moments N and
+/// A = u N + perms, and the force F (Guo) has moments g and u g + g u.
+fn rr_reference(f: &[f64; Q], p: &KernelParams, out: &mut dyn FnMut(usize, f64)) {
+    let cf = |q: usize, a: usize| C[q][a] as f64;
+    let rho: f64 = f.iter().sum();
+    let mut j = [0.0; 3];
+    for q in 0..Q {
+        for a in 0..3 {
+            j[a] += cf(q, a) * f[q];
+        }
+    }
+    for a in 0..3 {
+        j[a] += 0.5 * p.g[a];
+    }
+    let u: [f64; 3] = if p.linear { [0.0; 3] } else { [j[0] / rho, j[1] / rho, j[2] / rho] };
+    let g = p.g;
+    let w = p.op;
+    let h2 = |q: usize, a: usize, b: usize| cf(q, a) * cf(q, b) - if a == b { 1.0 / 3.0 } else { 0.0 };
+    // non-equilibrium stress N = sum H2 f - rho u u + (u g + g u)/2 (u = 0 when linear)
+    let mut nn = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            let m: f64 = (0..Q).map(|q| h2(q, a, b) * f[q]).sum();
+            nn[a][b] = m - rho * u[a] * u[b] + 0.5 * (u[a] * g[b] + u[b] * g[a]) * if p.linear { 0.0 } else { 1.0 };
+        }
+    }
+    // full third-order tensor T = rho u u u + (1 - w) (u N + perms)
+    let t = |a: usize, b: usize, c: usize| rho * u[a] * u[b] * u[c] + (1.0 - w) * (u[a] * nn[b][c] + u[b] * nn[a][c] + u[c] * nn[a][b]);
+    let h3 = |q: usize, a: usize, b: usize, c: usize| {
+        let d = |x: usize, y: usize| if x == y { 1.0 / 3.0 } else { 0.0 };
+        cf(q, a) * cf(q, b) * cf(q, c) - d(a, b) * cf(q, c) - d(a, c) * cf(q, b) - d(b, c) * cf(q, a)
+    };
+    // the resolved pairs: (a a b) with (b c c), a, b, c distinct: (xxy, yzz), (xzz, xyy), (yyz, xxz)
+    let pairs = [((0, 0, 1), (1, 2, 2)), ((0, 2, 2), (0, 1, 1)), ((1, 1, 2), (0, 0, 2))];
+    for q in 0..Q {
+        let mut v = rho;
+        for a in 0..3 {
+            // first order: rho u + (1 - w)(-g/2) + (1 - w/2) g = j + g/2 (j = rho u)
+            v += 3.0 * cf(q, a) * (j[a] + 0.5 * g[a]);
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                let fo = if p.linear { 0.0 } else { 1.0 };
+                let m = fo * rho * u[a] * u[b] + (1.0 - w) * nn[a][b] + fo * (1.0 - 0.5 * w) * (u[a] * g[b] + u[b] * g[a]);
+                v += 4.5 * h2(q, a, b) * m;
+            }
+        }
+        for &((a1, b1, c1), (a2, b2, c2)) in &pairs {
+            let hp = h3(q, a1, b1, c1) + h3(q, a2, b2, c2);
+            let hm = h3(q, a1, b1, c1) - h3(q, a2, b2, c2);
+            let tp = t(a1, b1, c1) + t(a2, b2, c2);
+            let tm = t(a1, b1, c1) - t(a2, b2, c2);
+            v += 13.5 * hp * tp + 4.5 * hm * tm;
+        }
+        out(q, W[q] * v);
     }
 }

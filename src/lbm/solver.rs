@@ -30,6 +30,10 @@ pub enum Collision {
     /// regularised TRT (even non-equilibrium projected on second-order Hermite
     /// polynomials, Latt & Chopard 2006; odd part as TRT): for high Re
     Reg,
+    /// recursive regularised collision (Malaspinas 2015, Coreixas et al.
+    /// 2017): the whole non-equilibrium rebuilt from the Guo-corrected stress,
+    /// third-order equilibrium; stable for tau close to 1/2
+    Rr,
 }
 
 /// Solid boundary scheme.
@@ -48,6 +52,7 @@ impl Collision {
             Collision::Trt => "trt",
             Collision::Bgk => "bgk",
             Collision::Reg => "reg",
+            Collision::Rr => "rr",
         }
     }
 }
@@ -128,10 +133,11 @@ impl Solver {
     pub fn kernel_params(&self) -> KernelParams {
         let (op, om) = match self.params.collision {
             Collision::Trt | Collision::Reg => trt_rates(self.params.tau, self.params.magic),
-            Collision::Bgk => (1.0 / self.params.tau, 1.0 / self.params.tau),
+            Collision::Bgk | Collision::Rr => (1.0 / self.params.tau, 1.0 / self.params.tau),
         };
         let regularized = self.params.collision == Collision::Reg && !self.params.linear;
-        KernelParams { op, om, g: self.g, linear: self.params.linear, regularized }
+        let recursive = self.params.collision == Collision::Rr;
+        KernelParams { op, om, g: self.g, linear: self.params.linear, regularized, recursive }
     }
 
     /// Writes the boundary values into the solid slots of `f`; returns the

@@ -1,0 +1,206 @@
+//! The recursive regularised (RR) collision of D3Q19 with Guo forcing, the
+//! per-node form used for tau close to 1/2 (the chunked fast path of
+//! `kernel` is TRT / BGK only). Checked against the generic-tensor form in
+//! `reference` (tests/lbm_kernel.rs) and for its invariants below.
+use super::kernel::{KernelParams, proj};
+use super::lattice::{Q, W};
+
+/// Recursive regularised (RR) collision of one node, D3Q19 (Malaspinas 2015,
+/// arXiv:1505.06900; Coreixas et al. 2017, Phys. Rev. E 96, 033306), with
+/// Guo forcing in Hermite form:
+///
+///   f*_q = w_q [ rho + 3 c.(j + g/2) + 9/2 H2_q : M + t_q ],
+///   M = rho u u + (1 - w) N + (1 - w/2) (u g + g u),
+///   N = sum H2 f - rho u u + (u g + g u)/2   (non-equilibrium stress, Guo-corrected),
+///   t_q = 27/2 sum_k H+_kq P_k + 9/2 sum_k H-_kq M_k,
+///
+/// with j = rho u = sum c f + g/2, H2 = c c - I/3, and the three pairs of
+/// third-order Hermite polynomials D3Q19 resolves, H+ = H_xxy + H_yzz,
+/// H- = H_xxy - H_yzz (and x, z alike); P_k, M_k are the same sums and
+/// differences of T_abc = rho u_a u_b u_c + (1 - w) A_abc, the third-order
+/// equilibrium plus the recursive non-equilibrium
+/// A_abc = u_a N_bc + u_b N_ac + u_c N_ab. The ghost moments are reset
+/// to these values every step (no free odd or even ghost modes), which is
+/// what keeps tau -> 1/2 stable where TRT is not. In Stokes flow (the linear
+/// variant: no u terms) the odd part equals TRT's with w- = 1, so a
+/// bounce-back wall sits where TRT puts it with Lambda = (tau - 1/2)/2.
+#[inline(always)]
+pub fn rr_collide(f: &mut [f64; Q], p: &KernelParams) {
+    let mut rho = f[0];
+    let mut d = [0.0; 10];
+    let mut s = [0.0; 10];
+    for q in 1..10 {
+        d[q] = f[q] - f[q + 9];
+        s[q] = f[q] + f[q + 9];
+        rho += s[q];
+    }
+    let g = p.g;
+    let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
+    let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
+    let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    let w = p.op;
+    let r = 1.0 - w;
+    let h = 1.0 - 0.5 * w;
+    let third = rho / 3.0;
+    let pxx = s[1] + s[4] + s[5] + s[6] + s[7] - third;
+    let pyy = s[2] + s[4] + s[5] + s[8] + s[9] - third;
+    let pzz = s[3] + s[6] + s[7] + s[8] + s[9] - third;
+    let pxy = s[4] - s[5];
+    let pxz = s[6] - s[7];
+    let pyz = s[8] - s[9];
+    // second-order coefficient M and third-order combinations
+    let (m, t) = if p.linear {
+        ([r * pxx, r * pyy, r * pzz, r * pxy, r * pxz, r * pyz], [0.0; 6])
+    } else {
+        let inv = 1.0 / rho;
+        let (ux, uy, uz) = (jx * inv, jy * inv, jz * inv);
+        let nxx = pxx - rho * ux * ux + ux * g[0];
+        let nyy = pyy - rho * uy * uy + uy * g[1];
+        let nzz = pzz - rho * uz * uz + uz * g[2];
+        let nxy = pxy - rho * ux * uy + 0.5 * (ux * g[1] + uy * g[0]);
+        let nxz = pxz - rho * ux * uz + 0.5 * (ux * g[2] + uz * g[0]);
+        let nyz = pyz - rho * uy * uz + 0.5 * (uy * g[2] + uz * g[1]);
+        let m = [
+            rho * ux * ux + r * nxx + 2.0 * h * ux * g[0],
+            rho * uy * uy + r * nyy + 2.0 * h * uy * g[1],
+            rho * uz * uz + r * nzz + 2.0 * h * uz * g[2],
+            rho * ux * uy + r * nxy + h * (ux * g[1] + uy * g[0]),
+            rho * ux * uz + r * nxz + h * (ux * g[2] + uz * g[0]),
+            rho * uy * uz + r * nyz + h * (uy * g[2] + uz * g[1]),
+        ];
+        // T_abc = rho u_a u_b u_c + (1 - w)(u_a N_bc + u_b N_ac + u_c N_ab)
+        let txxy = rho * ux * ux * uy + r * (2.0 * ux * nxy + uy * nxx);
+        let tyzz = rho * uy * uz * uz + r * (2.0 * uz * nyz + uy * nzz);
+        let txyy = rho * ux * uy * uy + r * (2.0 * uy * nxy + ux * nyy);
+        let txzz = rho * ux * uz * uz + r * (2.0 * uz * nxz + ux * nzz);
+        let txxz = rho * ux * ux * uz + r * (2.0 * ux * nxz + uz * nxx);
+        let tyyz = rho * uy * uy * uz + r * (2.0 * uy * nyz + uz * nyy);
+        (m, [txxy + tyzz, txxy - tyzz, txyy + txzz, txzz - txyy, txxz + tyyz, tyyz - txxz])
+    };
+    let [mxx, myy, mzz, mxy, mxz, myz] = m;
+    let [p1, m1, p2, m2, p3, m3] = t;
+    let tr = (mxx + myy + mzz) / 3.0;
+    // c_q.M.c_q - tr M / 3 and t_q for q = 1..=9
+    let cmc = [
+        0.0,
+        mxx - tr,
+        myy - tr,
+        mzz - tr,
+        mxx + myy + 2.0 * mxy - tr,
+        mxx + myy - 2.0 * mxy - tr,
+        mxx + mzz + 2.0 * mxz - tr,
+        mxx + mzz - 2.0 * mxz - tr,
+        myy + mzz + 2.0 * myz - tr,
+        myy + mzz - 2.0 * myz - tr,
+    ];
+    let tq = [
+        0.0,
+        -9.0 * p2,
+        -9.0 * p1,
+        -9.0 * p3,
+        4.5 * (p1 + p2 + m1 - m2),
+        4.5 * (p2 - p1 - m1 - m2),
+        4.5 * (p2 + p3 + m2 - m3),
+        4.5 * (p2 - p3 + m2 + m3),
+        4.5 * (p1 + p3 - m1 + m3),
+        4.5 * (p1 - p3 - m1 - m3),
+    ];
+    let pj = proj([jx + 0.5 * g[0], jy + 0.5 * g[1], jz + 0.5 * g[2]]);
+    f[0] = W[0] * (rho - 4.5 * tr);
+    for q in 1..10 {
+        let wq = W[q];
+        let a = wq * (rho + 4.5 * cmc[q]);
+        let b = wq * (3.0 * pj[q] + tq[q]);
+        f[q] = a + b;
+        f[q + 9] = a - b;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lbm::lattice::C;
+
+    fn state(seed: u64) -> [f64; Q] {
+        let mut f = [0.0; Q];
+        let mut x = seed;
+        for q in 0..Q {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            f[q] = W[q] * (1.0 + 0.1 * ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5));
+        }
+        // a mean flow so that the u terms matter
+        f[1] += 0.004;
+        f[4] += 0.002;
+        f[15] += 0.001;
+        f
+    }
+
+    fn moments(f: &[f64; Q]) -> (f64, [f64; 3]) {
+        let mut rho = 0.0;
+        let mut j = [0.0; 3];
+        for q in 0..Q {
+            rho += f[q];
+            for a in 0..3 {
+                j[a] += C[q][a] as f64 * f[q];
+            }
+        }
+        (rho, j)
+    }
+
+    /// Mass is conserved and the momentum gains the body force g per step,
+    /// linear and nonlinear, for any omega.
+    #[test]
+    fn conserves_mass_and_momentum() {
+        for linear in [false, true] {
+            for (k, op) in [0.6, 1.0, 1.9, 1.99].into_iter().enumerate() {
+                let g = [2e-4, -1e-4, 5e-5];
+                let p = KernelParams { op, om: op, g, linear, regularized: false, recursive: true };
+                let mut f = state(k as u64 + 3);
+                let (r0, j0) = moments(&f);
+                rr_collide(&mut f, &p);
+                let (r1, j1) = moments(&f);
+                assert!((r1 - r0).abs() < 1e-15, "mass {r0} -> {r1}");
+                for a in 0..3 {
+                    assert!((j1[a] - j0[a] - g[a]).abs() < 1e-15, "momentum {a}: {} vs {}", j1[a] - j0[a], g[a]);
+                }
+            }
+        }
+    }
+
+    /// With omega = 1 and no force the collision returns the third-order
+    /// equilibrium; that equilibrium is a fixed point for every omega (its
+    /// non-equilibrium stress is zero: the third-order terms are orthogonal to H2).
+    #[test]
+    fn equilibrium_is_fixed_point() {
+        let p1 = KernelParams { op: 1.0, om: 1.0, g: [0.0; 3], linear: false, regularized: false, recursive: true };
+        let mut feq = state(11);
+        rr_collide(&mut feq, &p1);
+        for op in [0.55, 1.3, 1.98] {
+            let p = KernelParams { op, om: op, ..p1 };
+            let mut f = feq;
+            rr_collide(&mut f, &p);
+            for q in 0..Q {
+                assert!((f[q] - feq[q]).abs() < 1e-16, "q {q}: {} vs {}", f[q], feq[q]);
+            }
+        }
+    }
+
+    /// The non-equilibrium stress relaxes by exactly (1 - omega) per step
+    /// (no force, linear: N* = (1 - w) N); second-order moments tell.
+    #[test]
+    fn stress_relaxes_by_one_minus_omega() {
+        let op = 1.7;
+        let p = KernelParams { op, om: op, g: [0.0; 3], linear: true, regularized: false, recursive: true };
+        let mut f = state(5);
+        let pi = |f: &[f64; Q], a: usize, b: usize| -> f64 {
+            let rho: f64 = f.iter().sum();
+            (0..Q).map(|q| (C[q][a] * C[q][b]) as f64 * f[q]).sum::<f64>() - if a == b { rho / 3.0 } else { 0.0 }
+        };
+        let before = [pi(&f, 0, 0), pi(&f, 0, 1), pi(&f, 1, 2)];
+        rr_collide(&mut f, &p);
+        let after = [pi(&f, 0, 0), pi(&f, 0, 1), pi(&f, 1, 2)];
+        for k in 0..3 {
+            assert!((after[k] - (1.0 - op) * before[k]).abs() < 1e-15, "{k}: {} vs {}", after[k], (1.0 - op) * before[k]);
+        }
+    }
+}

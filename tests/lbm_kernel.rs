@@ -19,7 +19,7 @@ fn compare(boundary: Boundary, linear: bool, collision: Collision) -> f64 {
 }
 
 fn compare_on(geom: Geometry, boundary: Boundary, linear: bool, collision: Collision) -> f64 {
-    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear, mass_correction: false };
+    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear, mass_correction: false, ghost_tau: None };
     let mut s = Solver::new(geom.clone(), params, [2e-4, -5e-5, 3e-5]);
     // perturb the state so that every term matters
     let n = geom.cells();
@@ -75,7 +75,7 @@ fn poiseuille(tau: f64, linear: bool, collision: Collision) -> f64 {
     let ny = 12;
     let geom = Geometry::new(4, ny, 3, vec![], true);
     let g = 1e-6;
-    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear, mass_correction: false };
+    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear, mass_correction: false, ghost_tau: None };
     let mut s = Solver::new(geom, params, [g, 0.0, 0.0]);
     let nu = (tau - 0.5) / 3.0;
     let h = (ny - 2) as f64;
@@ -140,7 +140,7 @@ fn results_independent_of_thread_count() {
                 spheres.push(Sphere { center: *c, diameter: 11.0 + i as f64 * 0.7, species: 0 });
             }
             let geom = Geometry::new(40, 40, 36, spheres, false);
-            let params = SolverParams { tau: 0.6, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Cli, linear: false, mass_correction: true };
+            let params = SolverParams { tau: 0.6, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Cli, linear: false, mass_correction: true, ghost_tau: None };
             let mut s = Solver::new(geom, params, [1e-4, 2e-5, 0.0]);
             let mut f = Vec::new();
             for _ in 0..15 {
@@ -153,4 +153,35 @@ fn results_independent_of_thread_count() {
     let (b, fb) = run(2);
     assert!(a == b, "populations differ between 1 and 2 threads");
     assert_eq!(fa, fb);
+}
+
+/// Steady Stokes solutions depend only on the products of even and odd
+/// (tau - 1/2): the RR collision's linear form at tau (ghosts and odd modes
+/// at 1) must give the same drag as linear TRT at tau = 1 with the odd modes
+/// at tau and the even ghosts at 1/2 + 1/(4 (tau - 1/2)) (the fast wall
+/// calibration of RR runs). Measured on SC phi 0.216, d = 12: equal to 3e-10.
+#[test]
+fn rr_stokes_equals_scaled_ghost_trt() {
+    use calib::lbm::case::{CaseConfig, Lattice, run_case};
+    for tau in [0.55, 0.7] {
+        let mut a = CaseConfig::new(Lattice::Sc, 0.216, 8.0, 0.0);
+        a.boundary = Boundary::Bounceback;
+        a.tol = 1e-9;
+        a.max_steps = 400_000;
+        let mut b = a.clone();
+        a.collision = Collision::Rr;
+        a.tau = Some(tau);
+        b.magic = (tau - 0.5) * 0.5;
+        b.ghost_tau = Some(0.5 + 0.25 / (tau - 0.5));
+        let (fa, fb) = (run_case(&a).unwrap(), run_case(&b).unwrap());
+        assert!(fa.converged && fb.converged);
+        let (fa, fb) = (fa.f.unwrap(), fb.f.unwrap());
+        eprintln!("tau {tau}: RR linear {fa:.10}, scaled ghost TRT {fb:.10}");
+        assert!((fa / fb - 1.0).abs() < 1e-6, "{fa} vs {fb}");
+        // and it is not plain TRT with the same Lambda (the ghosts matter)
+        let mut c = b.clone();
+        c.ghost_tau = None;
+        let fc = run_case(&c).unwrap().f.unwrap();
+        assert!((fc / fa - 1.0).abs() > 1e-3, "{fc} vs {fa}");
+    }
 }

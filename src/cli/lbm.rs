@@ -87,6 +87,12 @@ pub struct CaseArgs {
     /// as needed, F corrected by the Stokes ratio of the same geometry)
     #[arg(long)]
     pub tau_minus_max: Option<f64>,
+    /// drive the flow along the box diagonal (1,1,1) instead of x (random arrays at finite Re)
+    #[arg(long)]
+    pub diagonal: bool,
+    /// Stokes TRT: relaxation time of the even ghost moments (default tau)
+    #[arg(long)]
+    pub ghost_tau: Option<f64>,
     #[arg(long)]
     pub json: bool,
 }
@@ -139,6 +145,8 @@ fn case_config(a: &CaseArgs) -> CaseConfig {
     c.large_fraction = a.large_fraction;
     c.u_lattice = a.u_lattice;
     c.tau_minus_max = a.tau_minus_max;
+    c.diagonal_flow = a.diagonal;
+    c.ghost_tau = a.ghost_tau;
     c
 }
 

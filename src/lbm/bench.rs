@@ -116,7 +116,7 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Value> {
         let fluid = geom.n_fluid as f64;
         let links = geom.links.len();
         let params =
-            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Bounceback, linear: false, mass_correction: false };
+            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Bounceback, linear: false, mass_correction: false, ghost_tau: None };
         let mut s = Solver::new(geom, params, [1e-6, 0.0, 0.0]);
         for _ in 0..3 {
             s.step();

@@ -152,6 +152,17 @@ pub struct CaseConfig {
     /// Ladd 1994 and van der Hoef et al. 2005, done per case)
     #[serde(default)]
     pub tau_minus_max: Option<f64>,
+    /// drive the flow along the box diagonal (1, 1, 1)/sqrt 3 instead of x.
+    /// In a periodic box each sphere's image straight downstream then sits
+    /// sqrt 3 box edges away instead of one, which weakens the wake
+    /// self-interaction of small boxes at finite Re (random arrays; ordered
+    /// arrays are anisotropic, their published values are for flow along x)
+    #[serde(default)]
+    pub diagonal_flow: bool,
+    /// Stokes TRT only: relaxation time of the even ghost moments (None =
+    /// tau); set by the wall calibration of the RR collision (SolverParams)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ghost_tau: Option<f64>,
 }
 
 impl CaseConfig {
@@ -176,6 +187,8 @@ impl CaseConfig {
             u_lattice: d_ulat(),
             re_tol: d_re_tol(),
             tau_minus_max: None,
+            diagonal_flow: false,
+            ghost_tau: None,
         }
     }
 
@@ -201,6 +214,9 @@ impl CaseConfig {
         check_range("large_fraction", self.large_fraction, Range::open(0.0, 1.0))?;
         check_range("u_lattice", self.u_lattice, Range::open_closed(0.0, 0.15))?;
         check_range("re_tol", self.re_tol, Range::open(0.0, 0.2))?;
+        if let Some(t) = self.ghost_tau {
+            check_range("ghost_tau", t, Range::open_closed(0.5, 1e6))?;
+        }
         if let Some(t) = self.tau_minus_max {
             check_range("tau_minus_max", t, Range::open_closed(0.5, 100.0))?;
         }
@@ -385,8 +401,13 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         Some(tm) if !linear && cfg.collision != Collision::Bgk => cfg.magic.min((tau - 0.5) * (tm - 0.5)),
         _ => cfg.magic,
     };
-    let params = SolverParams { tau, magic, collision: cfg.collision, boundary: cfg.boundary, linear, mass_correction: !linear };
-    let mut solver = Solver::new(geom, params, [g, 0.0, 0.0]);
+    let params = SolverParams { tau, magic, collision: cfg.collision, boundary: cfg.boundary, linear, mass_correction: !linear, ghost_tau: cfg.ghost_tau };
+    // unit vector of the driving force; F, Re and the momentum exchange are
+    // taken along it
+    let e = if cfg.diagonal_flow { [1.0 / 3f64.sqrt(); 3] } else { [1.0, 0.0, 0.0] };
+    let gv = |s: f64| [s * e[0], s * e[1], s * e[2]];
+    let along = |v: &[f64; 3]| v[0] * e[0] + v[1] * e[1] + v[2] * e[2];
+    let mut solver = Solver::new(geom, params, gv(g));
     let l = edge as f64;
     let mut window = (0.02 * l * l / nu).round();
     if !linear {
@@ -414,19 +435,19 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
             if solver.steps < ramp && solver.steps % 8 == 0 {
                 // smooth start at finite Re: the body force grows over `ramp` steps
                 let x = (solver.steps as f64 + 8.0) / ramp as f64;
-                solver.g = [g * x.min(1.0), 0.0, 0.0];
+                solver.g = gv(g * x.min(1.0));
             } else if let Some((g0, t0)) = blend {
                 // a Re correction changes the force linearly over one window
                 // (a jump launches pressure waves that TRT barely damps at
                 // tau near 1/2 and that were seen to make such runs diverge)
                 let x = ((solver.steps - t0) as f64 / window as f64).min(1.0);
-                solver.g = [g0 + (g - g0) * x, 0.0, 0.0];
+                solver.g = gv(g0 + (g - g0) * x);
             }
             solver.step();
         }
         if blend.is_some_and(|(_, t0)| solver.steps >= t0 + window) {
             blend = None;
-            solver.g = [g, 0.0, 0.0];
+            solver.g = gv(g);
         }
         let mem = solver.step_measure();
         if solver.steps < ramp {
@@ -434,9 +455,9 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
             // force estimate (Beetstra 2007) cannot drive the start-up flow
             // far past the target (the overshoot destabilises runs at tau near 1/2)
             let m = solver.moments();
-            let re_now = dm * (m.u_sum[0] / v) / nu;
+            let re_now = dm * (along(&m.u_sum) / v) / nu;
             if m.finite && re_now >= 0.7 * cfg.re {
-                g = solver.g[0];
+                g = along(&solver.g);
                 ramp = solver.steps;
             } else {
                 continue;
@@ -444,7 +465,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         }
         let m = solver.moments();
         solver.rho_ref = if m.rho_mean.is_finite() { m.rho_mean } else { 1.0 };
-        let us = m.u_sum[0] / v;
+        let us = along(&m.u_sum) / v;
         if !m.finite || !(m.u_max < 0.4) || !(us > 0.0) {
             message = format!(
                 "diverged at step {} (u_max = {:.3e}, finite = {}); tau = {tau}, collision = {}",
@@ -495,7 +516,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
             let re_band = if fluct { 3.0 * cfg.re_tol } else { 0.5 * cfg.re_tol };
             if (steady || (fluct && stationary)) && err_use.abs() > re_band && since_change >= 3 {
                 let s = 1.0 + drag_slope(phi.min(0.6), re_use);
-                blend = Some((solver.g[0], solver.steps));
+                blend = Some((along(&solver.g), solver.steps));
                 g *= (cfg.re / re_use).powf(s);
                 hist.clear();
                 rehist.clear();
@@ -561,10 +582,10 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         }
         let mu = rho * nu;
         let body = g * nf;
-        let mem_sum: f64 = mem.iter().map(|m| m[0]).sum();
+        let mem_sum: f64 = mem.iter().map(|m| along(m)).sum();
         let ratio = mem_sum / body;
         let fi: Vec<f64> =
-            mem.iter().zip(geom.spheres.iter()).map(|(m, s)| m[0] / (3.0 * PI * mu * s.diameter * us) / ratio).collect();
+            mem.iter().zip(geom.spheres.iter()).map(|(m, s)| along(m) / (3.0 * PI * mu * s.diameter * us) / ratio).collect();
         let mean = fi.iter().sum::<f64>() / fi.len() as f64;
         let var = if fi.len() > 1 { fi.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (fi.len() - 1) as f64 } else { 0.0 };
         res.f = Some(f);
@@ -586,18 +607,21 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         if (magic != cfg.magic || cfg.collision == Collision::Rr) && !linear && converged {
             // Stokes calibration of the wall position on the same geometry:
             // F0 of TRT with the configured Lambda over F0 of the scheme the
-            // run used (TRT with the lowered Lambda at tau = 1, where only
-            // Lambda matters; the RR collision in its linear form at the run's
-            // own tau, since its reset even ghosts make the Stokes solution
-            // depend on tau as well)
+            // run used, both at tau = 1: TRT with the lowered Lambda (only
+            // Lambda matters), or, for RR, its linear form, whose reset even
+            // ghosts make the Stokes solution depend on tau as well
             let rr = cfg.collision == Collision::Rr;
             let mut stokes = |m: f64, own: bool| -> Result<Option<f64>> {
                 let mut c = cfg.clone();
                 c.re = 0.0;
-                c.tau = if own { Some(tau) } else { None };
+                c.tau = None;
                 c.magic = m;
                 c.tau_minus_max = None;
-                c.collision = if own { Collision::Rr } else { Collision::Trt };
+                c.collision = Collision::Trt;
+                // RR's linear form at tau, run at tau = 1 (same steady solution,
+                // SolverParams::ghost_tau): odd modes at tau (Lambda = m =
+                // (tau - 1/2)/2), even ghosts at 1/2 + 1/(4 (tau - 1/2))
+                c.ghost_tau = if own { Some(0.5 + 0.25 / (tau - 0.5)) } else { None };
                 c.tol = cfg.tol.min(1e-4);
                 let r = run_case(&c)?;
                 res.wall_s += r.wall_s;

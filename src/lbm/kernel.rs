@@ -39,6 +39,9 @@ pub struct KernelParams {
     pub op: f64,
     /// omega- (TRT; equals op for BGK)
     pub om: f64,
+    /// linear only: omega of the even ghost moments (equals op for TRT; a
+    /// different value takes the per-node path, `collide_ghost`)
+    pub og: f64,
     /// body force per unit volume on fluid nodes
     pub g: [f64; 3],
     /// Stokes (linear) equilibrium and forcing
@@ -52,6 +55,69 @@ pub struct KernelParams {
     /// non-equilibrium is rebuilt from its second-order Hermite moments and
     /// their recursive third-order continuation, equilibrium to third order
     pub recursive: bool,
+}
+
+impl KernelParams {
+    /// collisions that take the per-node path (not the chunked TRT/BGK one)
+    pub fn per_node(&self) -> bool {
+        self.regularized || self.recursive || (self.linear && self.og != self.op)
+    }
+}
+
+/// Linear TRT with a separate rate og for the even ghost moments (the even
+/// non-equilibrium minus its second-order Hermite part):
+///   f+* = w rho + (1 - w+) w 9/2 H2:N + (1 - og) G,  G = f+ - w rho - w 9/2 H2:N,
+///   N = sum H2 f;  odd part as TRT (e- = 3 w c.j, S- = 3 w c.g).
+/// With og = w+ it is `collide`'s linear TRT.
+#[inline(always)]
+pub fn collide_ghost(f: &mut [f64; Q], p: &KernelParams) {
+    let mut rho = f[0];
+    let mut d = [0.0; 10];
+    let mut s = [0.0; 10];
+    for q in 1..10 {
+        d[q] = f[q] - f[q + 9];
+        s[q] = f[q] + f[q + 9];
+        rho += s[q];
+    }
+    let g = p.g;
+    let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
+    let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
+    let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    let third = rho / 3.0;
+    let nxx = s[1] + s[4] + s[5] + s[6] + s[7] - third;
+    let nyy = s[2] + s[4] + s[5] + s[8] + s[9] - third;
+    let nzz = s[3] + s[6] + s[7] + s[8] + s[9] - third;
+    let nxy = s[4] - s[5];
+    let nxz = s[6] - s[7];
+    let nyz = s[8] - s[9];
+    let tr = (nxx + nyy + nzz) / 3.0;
+    let cnc = [
+        -tr,
+        nxx - tr,
+        nyy - tr,
+        nzz - tr,
+        nxx + nyy + 2.0 * nxy - tr,
+        nxx + nyy - 2.0 * nxy - tr,
+        nxx + nzz + 2.0 * nxz - tr,
+        nxx + nzz - 2.0 * nxz - tr,
+        nyy + nzz + 2.0 * nyz - tr,
+        nyy + nzz - 2.0 * nyz - tr,
+    ];
+    let (rs, rg) = (1.0 - p.op, 1.0 - p.og);
+    let om = p.om;
+    let fm = 1.0 - 0.5 * om;
+    let h0 = W[0] * 4.5 * cnc[0];
+    f[0] = W[0] * rho + rs * h0 + rg * (f[0] - W[0] * rho - h0);
+    let pj = proj([jx, jy, jz]);
+    let pg = proj(g);
+    for q in 1..10 {
+        let w = W[q];
+        let h = w * 4.5 * cnc[q];
+        let a = w * rho + rs * h + rg * (0.5 * s[q] - w * rho - h);
+        let b = 0.5 * d[q] - om * (0.5 * d[q] - 3.0 * w * pj[q]) + fm * 3.0 * w * pg[q];
+        f[q] = a + b;
+        f[q + 9] = a - b;
+    }
 }
 
 /// A grid pointer shared by parallel tasks that write disjoint slots (the
@@ -74,6 +140,9 @@ pub(super) fn proj(v: [f64; 3]) -> [f64; 10] {
 pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
     if p.recursive {
         return super::rr::rr_collide(f, p);
+    }
+    if p.linear && p.og != p.op {
+        return collide_ghost(f, p);
     }
     let mut rho = f[0];
     let mut d = [0.0; 10];
@@ -182,7 +251,7 @@ pub const LANES: usize = 4;
 #[inline(always)]
 pub fn collide_lanes(f: &mut [[f64; LANES]; Q], p: &KernelParams) {
     const L: usize = LANES;
-    if p.regularized || p.recursive {
+    if p.per_node() {
         for l in 0..L {
             let mut g = [0.0; Q];
             for q in 0..Q {
@@ -342,7 +411,7 @@ fn slab(geom: &Geometry, src: &[f64], dp: SyncPtr, p: &KernelParams, z: usize) {
     let mut off = [0isize; Q];
     // the regularised collision takes the per-node path (collide); the
     // chunked fast path is plain TRT/BGK
-    if p.regularized || p.recursive {
+    if p.per_node() {
         for seg in segs {
             let y = seg.y as usize;
             for q in 0..Q {

@@ -154,7 +154,7 @@ mod tests {
         for linear in [false, true] {
             for (k, op) in [0.6, 1.0, 1.9, 1.99].into_iter().enumerate() {
                 let g = [2e-4, -1e-4, 5e-5];
-                let p = KernelParams { op, om: op, g, linear, regularized: false, recursive: true };
+                let p = KernelParams { op, om: op, og: op, g, linear, regularized: false, recursive: true };
                 let mut f = state(k as u64 + 3);
                 let (r0, j0) = moments(&f);
                 rr_collide(&mut f, &p);
@@ -172,7 +172,7 @@ mod tests {
     /// non-equilibrium stress is zero: the third-order terms are orthogonal to H2).
     #[test]
     fn equilibrium_is_fixed_point() {
-        let p1 = KernelParams { op: 1.0, om: 1.0, g: [0.0; 3], linear: false, regularized: false, recursive: true };
+        let p1 = KernelParams { op: 1.0, om: 1.0, og: 1.0, g: [0.0; 3], linear: false, regularized: false, recursive: true };
         let mut feq = state(11);
         rr_collide(&mut feq, &p1);
         for op in [0.55, 1.3, 1.98] {
@@ -190,7 +190,7 @@ mod tests {
     #[test]
     fn stress_relaxes_by_one_minus_omega() {
         let op = 1.7;
-        let p = KernelParams { op, om: op, g: [0.0; 3], linear: true, regularized: false, recursive: true };
+        let p = KernelParams { op, om: op, og: op, g: [0.0; 3], linear: true, regularized: false, recursive: true };
         let mut f = state(5);
         let pi = |f: &[f64; Q], a: usize, b: usize| -> f64 {
             let rho: f64 = f.iter().sum();

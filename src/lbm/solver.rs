@@ -82,6 +82,13 @@ pub struct SolverParams {
     /// (sum over links of f*_k - f_kbar(t+1)) to the rest populations of the
     /// boundary nodes, in equal shares per link, so total mass is conserved
     pub mass_correction: bool,
+    /// linear TRT only: relaxation time of the three even ghost moments
+    /// (None = tau, plain TRT). Used by the Stokes wall calibration of the
+    /// RR collision: steady Stokes solutions depend on the products of even
+    /// and odd (tau - 1/2) only, so RR's linear form at tau (even ghosts and
+    /// odd modes at 1) equals tau' = 1 with odd modes at tau and ghosts at
+    /// 1/2 + 1/(4 (tau - 1/2)), which converges as fast as any tau = 1 run
+    pub ghost_tau: Option<f64>,
 }
 
 /// Macroscopic sums over the fluid nodes.
@@ -137,7 +144,11 @@ impl Solver {
         };
         let regularized = self.params.collision == Collision::Reg && !self.params.linear;
         let recursive = self.params.collision == Collision::Rr;
-        KernelParams { op, om, g: self.g, linear: self.params.linear, regularized, recursive }
+        let og = match self.params.ghost_tau {
+            Some(t) if self.params.linear && self.params.collision == Collision::Trt => 1.0 / t,
+            _ => op,
+        };
+        KernelParams { op, om, og, g: self.g, linear: self.params.linear, regularized, recursive }
     }
 
     /// Writes the boundary values into the solid slots of `f`; returns the

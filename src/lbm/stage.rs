@@ -92,6 +92,9 @@ pub struct SweepGroup {
     /// finite Re, TRT: cap on tau- with Stokes calibration (CaseConfig)
     #[serde(default)]
     pub tau_minus_max: Option<f64>,
+    /// flow along the box diagonal (CaseConfig::diagonal_flow)
+    #[serde(default)]
+    pub diagonal_flow: bool,
 }
 
 /// The stage configuration.
@@ -165,6 +168,7 @@ pub fn cases(cfg: &LbmConfig) -> Vec<SweepCase> {
                         c.large_fraction = g.large_fraction;
                         c.u_lattice = g.u_lattice;
                         c.tau_minus_max = g.tau_minus_max;
+                        c.diagonal_flow = g.diagonal_flow;
                         out.push(SweepCase { group: gi, phi_nominal: phi, cfg: c });
                     }
                 }

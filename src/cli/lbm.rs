@@ -111,8 +111,20 @@ pub struct BenchArgs {
     /// solids fraction of a random array of d = 16 spheres in the box (0 = all fluid)
     #[arg(long, default_value_t = 0.0)]
     pub phi: f64,
+    /// collision model timed
+    #[arg(long, value_enum, default_value_t = CollisionArg::Trt)]
+    pub collision: CollisionArg,
     #[arg(long)]
     pub json: bool,
+}
+
+fn collision_of(a: CollisionArg) -> Collision {
+    match a {
+        CollisionArg::Trt => Collision::Trt,
+        CollisionArg::Bgk => Collision::Bgk,
+        CollisionArg::Reg => Collision::Reg,
+        CollisionArg::Rr => Collision::Rr,
+    }
 }
 
 fn case_config(a: &CaseArgs) -> CaseConfig {
@@ -125,12 +137,7 @@ fn case_config(a: &CaseArgs) -> CaseConfig {
     let mut c = CaseConfig::new(lattice, a.phi, a.d, a.re);
     c.tau = a.tau;
     c.magic = a.magic;
-    c.collision = match a.collision {
-        CollisionArg::Trt => Collision::Trt,
-        CollisionArg::Bgk => Collision::Bgk,
-        CollisionArg::Reg => Collision::Reg,
-        CollisionArg::Rr => Collision::Rr,
-    };
+    c.collision = collision_of(a.collision);
     c.boundary = match a.boundary {
         BoundaryArg::Bounceback => Boundary::Bounceback,
         BoundaryArg::Bouzidi => Boundary::Bouzidi,
@@ -178,7 +185,7 @@ pub fn dispatch(cmd: LbmCmd) -> anyhow::Result<i32> {
             Ok(0)
         }
         LbmCmd::Bench(a) => {
-            let cfg = BenchConfig { edge: a.cells, steps: a.steps, threads: a.threads, phi: a.phi };
+            let cfg = BenchConfig { edge: a.cells, steps: a.steps, threads: a.threads, phi: a.phi, collision: collision_of(a.collision) };
             let r = run_bench(&cfg)?;
             if a.json {
                 super::emit_json(&r);

@@ -26,6 +26,9 @@ pub struct BenchConfig {
     /// (0 = the all-fluid box); MLUPS then count fluid nodes, and a step
     /// includes the ghost fill of the solid links
     pub phi: f64,
+    /// collision model timed (TRT takes the chunked fast path; RR the
+    /// per-node path)
+    pub collision: Collision,
 }
 
 /// STREAM copy bandwidth in GB/s (best of `reps`) over arrays of `n` f64,
@@ -116,8 +119,9 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Value> {
         let fluid = geom.n_fluid as f64;
         let links = geom.links.len();
         let params =
-            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Bounceback, linear: false, mass_correction: false, ghost_tau: None };
+            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: cfg.collision, boundary: Boundary::Bounceback, linear: false, mass_correction: false, ghost_tau: None };
         let mut s = Solver::new(geom, params, [1e-6, 0.0, 0.0]);
+        let params_per_node = s.kernel_params().per_node();
         for _ in 0..3 {
             s.step();
         }
@@ -150,7 +154,8 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Value> {
             "fluid_nodes": fluid,
             "phi": cfg.phi,
             "solid_links": links,
-            "kernel": "two-grid fused pull, SoA, TRT + Guo, L1-sized chunks, non-temporal stores",
+            "collision": cfg.collision.name(),
+            "kernel": if params_per_node { "two-grid fused pull, SoA, per-node collision (LANES rows)" } else { "two-grid fused pull, SoA, TRT + Guo, L1-sized chunks, non-temporal stores" },
             "lattice_bytes": 2.0 * cells * Q as f64 * 8.0,
             "stream_array_bytes": 8.0 * stream_len as f64,
             "kernel_gbs": gbs,

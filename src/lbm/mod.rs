@@ -11,9 +11,17 @@
 //!   The optional tau- cap (CaseConfig::tau_minus_max) lowers Lambda to keep
 //!   the odd modes damped and corrects F by the Stokes ratio of the same
 //!   geometry (measured: phi 0.4, Re 50, 16 spheres, -4 % from Beetstra).
-//! - Small periodic boxes (8 spheres) put each sphere in the wake of its
-//!   image at finite Re and under-predict the inertial drag (-20 to -30 % at
-//!   Re 50); finite-Re groups need 16-32 spheres.
+//! - The recursive regularised collision (`rr`, src/lbm/rr.rs) resets every
+//!   ghost moment each step and holds tau down to about 0.505-0.515 where
+//!   TRT diverges (the limit is the grid Reynolds number: measured stable up
+//!   to Re/d = 19 at phi 0.2 and 6 at phi 0.4, bounce-back, 16 spheres). Its
+//!   wall sits at Lambda = (tau - 1/2)/2; each run is calibrated by the Stokes
+//!   ratio of its own linear form, computed at tau = 1 through the exact
+//!   even/odd scaling (SolverParams::ghost_tau).
+//! - Small periodic boxes put each sphere in the wake of its image at finite
+//!   Re when the flow is along a box axis (phi 0.2, Re 100, 16 spheres:
+//!   -22 %); driving along the box diagonal (`diagonal_flow`) moves that
+//!   image sqrt 3 box edges downstream (same case: +2.5 %).
 pub mod bench;
 pub mod case;
 pub mod extrap;

@@ -185,3 +185,30 @@ fn random_finite_re_recursive_regularised_within_15_percent_of_beetstra() {
     assert!(r.tau < 0.525 && r.stokes_ratio < 0.8 && r.stokes_ratio > 0.6);
     assert!((r.f.unwrap() / want - 1.0).abs() < 0.15);
 }
+
+/// Small periodic boxes at finite Re: with the flow along x each sphere sits
+/// one box edge downstream of its own image and in its wake; along the box
+/// diagonal the image is sqrt 3 edges away. Same geometry (16 spheres,
+/// phi 0.2, Re 100, d = 12, RR): measured -21.6 % along x and +2.6 % along
+/// the diagonal from Beetstra et al. (2007). Tolerance: diagonal within
+/// 15 %, and the x-flow at least 10 % lower.
+#[test]
+fn diagonal_flow_removes_the_small_box_self_wake() {
+    let run = |diag: bool| {
+        let mut c = CaseConfig::new(Lattice::Random, 0.2, 12.0, 100.0);
+        c.boundary = Boundary::Bounceback;
+        c.collision = Collision::Rr;
+        c.n_spheres = 16;
+        c.u_lattice = 0.05;
+        c.tol = 1e-3;
+        c.max_steps = 30000;
+        c.diagonal_flow = diag;
+        let r = run_case(&c).unwrap();
+        assert!(r.converged, "{}", r.message);
+        r.f.unwrap() / calib::closures::drag::beetstra2007(r.phi, 100.0)
+    };
+    let (x, d) = (run(false), run(true));
+    eprintln!("phi 0.2 Re 100 d 12, 16 spheres, RR: F/F_Beetstra along x {x:.4}, along the diagonal {d:.4}");
+    assert!((d - 1.0).abs() < 0.15);
+    assert!(d - x > 0.10);
+}

@@ -64,13 +64,10 @@ impl KernelParams {
     }
 }
 
-/// Linear TRT with a separate rate og for the even ghost moments (the even
-/// non-equilibrium minus its second-order Hermite part):
-///   f+* = w rho + (1 - w+) w 9/2 H2:N + (1 - og) G,  G = f+ - w rho - w 9/2 H2:N,
-///   N = sum H2 f;  odd part as TRT (e- = 3 w c.j, S- = 3 w c.g).
-/// With og = w+ it is `collide`'s linear TRT.
+/// Pair sums and differences of one node, s_q = f_q + f_(q+9) and
+/// d_q = f_q - f_(q+9) (q = 1..=9), rho = sum f and j = sum c f + g/2.
 #[inline(always)]
-pub fn collide_ghost(f: &mut [f64; Q], p: &KernelParams) {
+pub(super) fn pair_moments(f: &[f64; Q], g: [f64; 3]) -> (f64, [f64; 10], [f64; 10], [f64; 3]) {
     let mut rho = f[0];
     let mut d = [0.0; 10];
     let mut s = [0.0; 10];
@@ -79,30 +76,55 @@ pub fn collide_ghost(f: &mut [f64; Q], p: &KernelParams) {
         s[q] = f[q] + f[q + 9];
         rho += s[q];
     }
-    let g = p.g;
     let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
     let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
     let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    (rho, d, s, [jx, jy, jz])
+}
+
+/// sum H2 f = sum (c c - I/3) f from the pair sums, as [xx, yy, zz, xy, xz, yz].
+#[inline(always)]
+pub(super) fn h2_moments(s: &[f64; 10], rho: f64) -> [f64; 6] {
     let third = rho / 3.0;
-    let nxx = s[1] + s[4] + s[5] + s[6] + s[7] - third;
-    let nyy = s[2] + s[4] + s[5] + s[8] + s[9] - third;
-    let nzz = s[3] + s[6] + s[7] + s[8] + s[9] - third;
-    let nxy = s[4] - s[5];
-    let nxz = s[6] - s[7];
-    let nyz = s[8] - s[9];
-    let tr = (nxx + nyy + nzz) / 3.0;
-    let cnc = [
+    [
+        s[1] + s[4] + s[5] + s[6] + s[7] - third,
+        s[2] + s[4] + s[5] + s[8] + s[9] - third,
+        s[3] + s[6] + s[7] + s[8] + s[9] - third,
+        s[4] - s[5],
+        s[6] - s[7],
+        s[8] - s[9],
+    ]
+}
+
+/// H2_q : M = c_q.M.c_q - tr M / 3 for q = 0..=9, M as [xx, yy, zz, xy, xz, yz].
+#[inline(always)]
+pub(super) fn h2_project(m: [f64; 6]) -> [f64; 10] {
+    let [xx, yy, zz, xy, xz, yz] = m;
+    let tr = (xx + yy + zz) / 3.0;
+    [
         -tr,
-        nxx - tr,
-        nyy - tr,
-        nzz - tr,
-        nxx + nyy + 2.0 * nxy - tr,
-        nxx + nyy - 2.0 * nxy - tr,
-        nxx + nzz + 2.0 * nxz - tr,
-        nxx + nzz - 2.0 * nxz - tr,
-        nyy + nzz + 2.0 * nyz - tr,
-        nyy + nzz - 2.0 * nyz - tr,
-    ];
+        xx - tr,
+        yy - tr,
+        zz - tr,
+        xx + yy + 2.0 * xy - tr,
+        xx + yy - 2.0 * xy - tr,
+        xx + zz + 2.0 * xz - tr,
+        xx + zz - 2.0 * xz - tr,
+        yy + zz + 2.0 * yz - tr,
+        yy + zz - 2.0 * yz - tr,
+    ]
+}
+
+/// Linear TRT with a separate rate og for the even ghost moments (the even
+/// non-equilibrium minus its second-order Hermite part):
+///   f+* = w rho + (1 - w+) w 9/2 H2:N + (1 - og) G,  G = f+ - w rho - w 9/2 H2:N,
+///   N = sum H2 f;  odd part as TRT (e- = 3 w c.j, S- = 3 w c.g).
+/// With og = w+ it is `collide`'s linear TRT.
+#[inline(always)]
+pub fn collide_ghost(f: &mut [f64; Q], p: &KernelParams) {
+    let g = p.g;
+    let (rho, d, s, [jx, jy, jz]) = pair_moments(f, g);
+    let cnc = h2_project(h2_moments(&s, rho));
     let (rs, rg) = (1.0 - p.op, 1.0 - p.og);
     let om = p.om;
     let fm = 1.0 - 0.5 * om;
@@ -144,18 +166,8 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
     if p.linear && p.og != p.op {
         return collide_ghost(f, p);
     }
-    let mut rho = f[0];
-    let mut d = [0.0; 10];
-    let mut s = [0.0; 10];
-    for q in 1..10 {
-        d[q] = f[q] - f[q + 9];
-        s[q] = f[q] + f[q + 9];
-        rho += s[q];
-    }
     let g = p.g;
-    let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
-    let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
-    let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    let (rho, d, s, [jx, jy, jz]) = pair_moments(f, g);
     let op = p.op;
     let om = p.om;
     let fp = 1.0 - 0.5 * op;

@@ -2,7 +2,7 @@
 //! per-node form used for tau close to 1/2 (the chunked fast path of
 //! `kernel` is TRT / BGK only). Checked against the generic-tensor form in
 //! `reference` (tests/lbm_kernel.rs) and for its invariants below.
-use super::kernel::{KernelParams, proj};
+use super::kernel::{KernelParams, h2_moments, h2_project, pair_moments, proj};
 use super::lattice::{Q, W};
 
 /// Recursive regularised (RR) collision of one node, D3Q19 (Malaspinas 2015,
@@ -26,28 +26,12 @@ use super::lattice::{Q, W};
 /// bounce-back wall sits where TRT puts it with Lambda = (tau - 1/2)/2.
 #[inline(always)]
 pub fn rr_collide(f: &mut [f64; Q], p: &KernelParams) {
-    let mut rho = f[0];
-    let mut d = [0.0; 10];
-    let mut s = [0.0; 10];
-    for q in 1..10 {
-        d[q] = f[q] - f[q + 9];
-        s[q] = f[q] + f[q + 9];
-        rho += s[q];
-    }
     let g = p.g;
-    let jx = d[1] + d[4] + d[5] + d[6] + d[7] + 0.5 * g[0];
-    let jy = d[2] + d[4] - d[5] + d[8] + d[9] + 0.5 * g[1];
-    let jz = d[3] + d[6] - d[7] + d[8] - d[9] + 0.5 * g[2];
+    let (rho, _d, s, [jx, jy, jz]) = pair_moments(f, g);
     let w = p.op;
     let r = 1.0 - w;
     let h = 1.0 - 0.5 * w;
-    let third = rho / 3.0;
-    let pxx = s[1] + s[4] + s[5] + s[6] + s[7] - third;
-    let pyy = s[2] + s[4] + s[5] + s[8] + s[9] - third;
-    let pzz = s[3] + s[6] + s[7] + s[8] + s[9] - third;
-    let pxy = s[4] - s[5];
-    let pxz = s[6] - s[7];
-    let pyz = s[8] - s[9];
+    let [pxx, pyy, pzz, pxy, pxz, pyz] = h2_moments(&s, rho);
     // second-order coefficient M and third-order combinations
     let (m, t) = if p.linear {
         ([r * pxx, r * pyy, r * pzz, r * pxy, r * pxz, r * pyz], [0.0; 6])
@@ -77,22 +61,10 @@ pub fn rr_collide(f: &mut [f64; Q], p: &KernelParams) {
         let tyyz = rho * uy * uy * uz + r * (2.0 * uy * nyz + uz * nyy);
         (m, [txxy + tyzz, txxy - tyzz, txyy + txzz, txzz - txyy, txxz + tyyz, tyyz - txxz])
     };
-    let [mxx, myy, mzz, mxy, mxz, myz] = m;
     let [p1, m1, p2, m2, p3, m3] = t;
-    let tr = (mxx + myy + mzz) / 3.0;
-    // c_q.M.c_q - tr M / 3 and t_q for q = 1..=9
-    let cmc = [
-        0.0,
-        mxx - tr,
-        myy - tr,
-        mzz - tr,
-        mxx + myy + 2.0 * mxy - tr,
-        mxx + myy - 2.0 * mxy - tr,
-        mxx + mzz + 2.0 * mxz - tr,
-        mxx + mzz - 2.0 * mxz - tr,
-        myy + mzz + 2.0 * myz - tr,
-        myy + mzz - 2.0 * myz - tr,
-    ];
+    // H2_q : M and t_q for q = 1..=9
+    let cmc = h2_project(m);
+    let tr = -cmc[0];
     let tq = [
         0.0,
         -9.0 * p2,

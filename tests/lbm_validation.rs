@@ -137,18 +137,26 @@ fn random_finite_re_within_15_percent_of_beetstra() {
 
 /// Finite Re in a larger random box (phi 0.4, Re 50, d 12, 16 spheres,
 /// half-way bounce-back, mean interstitial lattice speed 0.05 -> tau = 0.52).
+/// A finite-Re random array as the presets run it: 16 spheres, bounce-back,
+/// mean interstitial lattice speed 0.05, tolerance 1e-3.
+fn finite_re_random(phi: f64, d: f64, re: f64, collision: Collision, max_steps: u64) -> CaseConfig {
+    let mut c = CaseConfig::new(Lattice::Random, phi, d, re);
+    c.boundary = Boundary::Bounceback;
+    c.collision = collision;
+    c.n_spheres = 16;
+    c.u_lattice = 0.05;
+    c.tol = 1e-3;
+    c.max_steps = max_steps;
+    c
+}
+
 /// With Lambda = 3/16 this case diverged (tau- = 9.2); with the tau- cap at 5
 /// it runs at Lambda = 0.097 and the Stokes calibration of the same
 /// geometry (ratio about 0.93) brings F to within 15 % of Beetstra et al.
 /// (2007); measured -4.3 %.
 #[test]
 fn random_finite_re_tau_minus_cap_within_15_percent_of_beetstra() {
-    let mut c = CaseConfig::new(Lattice::Random, 0.4, 12.0, 50.0);
-    c.boundary = Boundary::Bounceback;
-    c.n_spheres = 16;
-    c.u_lattice = 0.05;
-    c.tol = 1e-3;
-    c.max_steps = 20000;
+    let mut c = finite_re_random(0.4, 12.0, 50.0, Collision::Trt, 20000);
     c.tau_minus_max = Some(5.0);
     let r = run_case(&c).unwrap();
     let want = calib::closures::drag::beetstra2007(r.phi, 50.0);
@@ -168,13 +176,7 @@ fn random_finite_re_tau_minus_cap_within_15_percent_of_beetstra() {
 /// Measured: +7.5 % from Beetstra et al. (2007); tolerance 15 %.
 #[test]
 fn random_finite_re_recursive_regularised_within_15_percent_of_beetstra() {
-    let mut c = CaseConfig::new(Lattice::Random, 0.4, 12.0, 50.0);
-    c.boundary = Boundary::Bounceback;
-    c.collision = Collision::Rr;
-    c.n_spheres = 16;
-    c.u_lattice = 0.05;
-    c.tol = 1e-3;
-    c.max_steps = 20000;
+    let c = finite_re_random(0.4, 12.0, 50.0, Collision::Rr, 20000);
     let r = run_case(&c).unwrap();
     let want = calib::closures::drag::beetstra2007(r.phi, 50.0);
     eprintln!(
@@ -195,13 +197,7 @@ fn random_finite_re_recursive_regularised_within_15_percent_of_beetstra() {
 #[test]
 fn diagonal_flow_removes_the_small_box_self_wake() {
     let run = |diag: bool| {
-        let mut c = CaseConfig::new(Lattice::Random, 0.2, 12.0, 100.0);
-        c.boundary = Boundary::Bounceback;
-        c.collision = Collision::Rr;
-        c.n_spheres = 16;
-        c.u_lattice = 0.05;
-        c.tol = 1e-3;
-        c.max_steps = 30000;
+        let mut c = finite_re_random(0.2, 12.0, 100.0, Collision::Rr, 30000);
         c.diagonal_flow = diag;
         let r = run_case(&c).unwrap();
         assert!(r.converged, "{}", r.message);

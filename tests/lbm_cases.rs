@@ -20,6 +20,15 @@ fn bad_input_is_exit_2() {
     let e = run_case(&c).unwrap_err();
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().contains("tau"), "{e}");
+    // a bulk rate only where a kernel has one: RR, or Stokes TRT
+    for (col, re, bulk) in [(Collision::Trt, 10.0, 1.0), (Collision::Bgk, 0.0, 1.0), (Collision::Rr, 10.0, 0.5)] {
+        let mut c = CaseConfig::new(Lattice::Sc, 0.2, 8.0, re);
+        c.collision = col;
+        c.bulk_tau = Some(bulk);
+        let e = run_case(&c).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+        assert!(e.to_string().contains("bulk_tau"), "{e}");
+    }
 }
 
 fn stiff(collision: Collision) -> calib::lbm::CaseResult {
@@ -45,6 +54,38 @@ fn tau_near_half_at_high_re_stops_cleanly() {
             assert!(r.f.is_none_or(|f| f.is_finite()));
         }
     }
+}
+
+/// A dense random array at Re = 300 and tau = 0.503 (phi 0.4, d = 16,
+/// 8 spheres, flow along the diagonal, bounce-back, mean interstitial lattice
+/// speed 0.03). The plain RR (stress trace relaxed at tau) diverges while Re
+/// ramps up (measured at step 8397, Re about 216); resetting the trace every
+/// step (bulk_tau = 1, the RR default) holds Re = 300 through the same
+/// budget (measured Re 307 at step 12 000, still adjusting). The
+/// divergence is reported, never a NaN.
+#[test]
+fn rr_stress_trace_reset_holds_dense_array_at_re_300() {
+    let run = |bulk: Option<f64>| {
+        let mut c = CaseConfig::new(Lattice::Random, 0.4, 16.0, 300.0);
+        c.tau = Some(0.503);
+        c.collision = Collision::Rr;
+        c.boundary = Boundary::Bounceback;
+        c.n_spheres = 8;
+        c.u_lattice = 0.03;
+        c.diagonal_flow = true;
+        c.max_steps = 12_000;
+        c.bulk_tau = bulk;
+        run_case(&c).unwrap()
+    };
+    let plain = run(Some(0.503));
+    eprintln!("RR plain: steps {} converged {} msg {}", plain.steps, plain.converged, plain.message);
+    assert!(!plain.converged && plain.message.contains("diverged"), "{}", plain.message);
+    assert!(plain.f.is_none_or(|f| f.is_finite()));
+    let reset = run(None);
+    eprintln!("RR bulk_tau 1: steps {} re {:.1} msg {}", reset.steps, reset.re, reset.message);
+    assert_eq!(reset.bulk_tau, Some(1.0));
+    assert!(!reset.message.contains("diverged"), "{}", reset.message);
+    assert!(reset.steps >= 12_000 && reset.re > 270.0 && reset.f.is_some_and(|f| f.is_finite()));
 }
 
 /// phi = 0.52, close to the SC touching limit 0.5236: runs and converges;

@@ -15,11 +15,11 @@ fn small_geometry() -> Geometry {
 }
 
 fn compare(boundary: Boundary, linear: bool, collision: Collision) -> f64 {
-    compare_on(small_geometry(), boundary, linear, collision)
+    compare_on(small_geometry(), boundary, linear, collision, None)
 }
 
-fn compare_on(geom: Geometry, boundary: Boundary, linear: bool, collision: Collision) -> f64 {
-    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear, mass_correction: false, ghost_tau: None };
+fn compare_on(geom: Geometry, boundary: Boundary, linear: bool, collision: Collision, bulk_tau: Option<f64>) -> f64 {
+    let params = SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision, boundary, linear, mass_correction: false, ghost_tau: None, bulk_tau };
     let mut s = Solver::new(geom.clone(), params, [2e-4, -5e-5, 3e-5]);
     // perturb the state so that every term matters
     let n = geom.cells();
@@ -65,6 +65,11 @@ fn fast_kernel_matches_reference() {
         // populations are ~0.03..0.33; 1e-15 absolute is round-off
         assert!(d < 1e-15, "{b:?} linear={lin} {c:?}: max diff {d:e}");
     }
+    // RR with its stress trace relaxed at its own rate (bulk viscosity)
+    for (lin, bulk) in [(false, 1.0), (false, 1.7), (true, 1.0)] {
+        let d = compare_on(small_geometry(), Boundary::Bouzidi, lin, Collision::Rr, Some(bulk));
+        assert!(d < 1e-15, "RR linear={lin} bulk_tau {bulk}: max diff {d:e}");
+    }
 }
 
 /// Steady Poiseuille flow between plates at y = 0.5 and y = ny - 1.5 (half-way
@@ -75,7 +80,7 @@ fn poiseuille(tau: f64, linear: bool, collision: Collision) -> f64 {
     let ny = 12;
     let geom = Geometry::new(4, ny, 3, vec![], true);
     let g = 1e-6;
-    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear, mass_correction: false, ghost_tau: None };
+    let params = SolverParams { tau, magic: 3.0 / 16.0, collision, boundary: Boundary::Bounceback, linear, mass_correction: false, ghost_tau: None, bulk_tau: None };
     let mut s = Solver::new(geom, params, [g, 0.0, 0.0]);
     let nu = (tau - 0.5) / 3.0;
     let h = (ny - 2) as f64;
@@ -123,7 +128,7 @@ fn fast_kernel_matches_reference_many_links_long_rows() {
     let geom = Geometry::new(101, 40, 36, spheres, false);
     assert!(geom.links.len() > 3 * 4096, "{} links", geom.links.len());
     for (b, lin, c) in [(Boundary::Bounceback, false, Collision::Trt), (Boundary::Cli, false, Collision::Trt), (Boundary::Bouzidi, true, Collision::Trt)] {
-        let d = compare_on(geom.clone(), b, lin, c);
+        let d = compare_on(geom.clone(), b, lin, c, None);
         assert!(d < 1e-15, "{b:?} linear={lin} {c:?}: max diff {d:e}");
     }
 }
@@ -140,7 +145,7 @@ fn results_independent_of_thread_count() {
                 spheres.push(Sphere { center: *c, diameter: 11.0 + i as f64 * 0.7, species: 0 });
             }
             let geom = Geometry::new(40, 40, 36, spheres, false);
-            let params = SolverParams { tau: 0.6, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Cli, linear: false, mass_correction: true, ghost_tau: None };
+            let params = SolverParams { tau: 0.6, magic: 3.0 / 16.0, collision: Collision::Trt, boundary: Boundary::Cli, linear: false, mass_correction: true, ghost_tau: None, bulk_tau: None };
             let mut s = Solver::new(geom, params, [1e-4, 2e-5, 0.0]);
             let mut f = Vec::new();
             for _ in 0..15 {
@@ -157,13 +162,16 @@ fn results_independent_of_thread_count() {
 
 /// Steady Stokes solutions depend only on the products of even and odd
 /// (tau - 1/2): the RR collision's linear form at tau (ghosts and odd modes
-/// at 1) must give the same drag as linear TRT at tau = 1 with the odd modes
-/// at tau and the even ghosts at 1/2 + 1/(4 (tau - 1/2)) (the fast wall
-/// calibration of RR runs). Measured on SC phi 0.216, d = 12: equal to 3e-10.
+/// at 1, stress trace at bulk_tau) must give the same drag as linear TRT at
+/// tau = 1 with the odd modes at tau, the even ghosts at
+/// 1/2 + 1/(4 (tau - 1/2)) and the trace at 1/2 + (bulk_tau - 1/2)/(2 (tau - 1/2))
+/// (the fast wall calibration of RR runs). Measured on SC phi 0.216, d = 12:
+/// equal to 3e-10.
 #[test]
 fn rr_stokes_equals_scaled_ghost_trt() {
-    use calib::lbm::case::{CaseConfig, Lattice, run_case};
-    for tau in [0.55, 0.7] {
+    use calib::lbm::case::{CaseConfig, Lattice, RR_BULK_TAU, run_case};
+    // (tau, RR's bulk_tau): the default, and the plain RR (trace at tau)
+    for (tau, bulk) in [(0.55, None), (0.7, None), (0.7, Some(0.7))] {
         let mut a = CaseConfig::new(Lattice::Sc, 0.216, 8.0, 0.0);
         a.boundary = Boundary::Bounceback;
         a.tol = 1e-9;
@@ -171,16 +179,20 @@ fn rr_stokes_equals_scaled_ghost_trt() {
         let mut b = a.clone();
         a.collision = Collision::Rr;
         a.tau = Some(tau);
+        a.bulk_tau = bulk;
+        let tb = bulk.unwrap_or(RR_BULK_TAU);
         b.magic = (tau - 0.5) * 0.5;
         b.ghost_tau = Some(0.5 + 0.25 / (tau - 0.5));
+        b.bulk_tau = Some(0.5 + (tb - 0.5) * 0.5 / (tau - 0.5));
         let (fa, fb) = (run_case(&a).unwrap(), run_case(&b).unwrap());
         assert!(fa.converged && fb.converged);
         let (fa, fb) = (fa.f.unwrap(), fb.f.unwrap());
-        eprintln!("tau {tau}: RR linear {fa:.10}, scaled ghost TRT {fb:.10}");
+        eprintln!("tau {tau} bulk_tau {tb}: RR linear {fa:.10}, scaled ghost TRT {fb:.10}");
         assert!((fa / fb - 1.0).abs() < 1e-6, "{fa} vs {fb}");
         // and it is not plain TRT with the same Lambda (the ghosts matter)
         let mut c = b.clone();
         c.ghost_tau = None;
+        c.bulk_tau = None;
         let fc = run_case(&c).unwrap().f.unwrap();
         assert!((fc / fa - 1.0).abs() > 1e-3, "{fc} vs {fa}");
     }

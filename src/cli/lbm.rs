@@ -93,6 +93,10 @@ pub struct CaseArgs {
     /// Stokes TRT: relaxation time of the even ghost moments (default tau)
     #[arg(long)]
     pub ghost_tau: Option<f64>,
+    /// RR (or Stokes TRT): relaxation time of the stress trace, i.e. the bulk
+    /// viscosity (RR default 1; tau gives the plain RR)
+    #[arg(long)]
+    pub bulk_tau: Option<f64>,
     #[arg(long)]
     pub json: bool,
 }
@@ -154,6 +158,7 @@ fn case_config(a: &CaseArgs) -> CaseConfig {
     c.tau_minus_max = a.tau_minus_max;
     c.diagonal_flow = a.diagonal;
     c.ghost_tau = a.ghost_tau;
+    c.bulk_tau = a.bulk_tau;
     c
 }
 

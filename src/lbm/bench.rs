@@ -119,7 +119,7 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<Value> {
         let fluid = geom.n_fluid as f64;
         let links = geom.links.len();
         let params =
-            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: cfg.collision, boundary: Boundary::Bounceback, linear: false, mass_correction: false, ghost_tau: None };
+            SolverParams { tau: 0.8, magic: 3.0 / 16.0, collision: cfg.collision, boundary: Boundary::Bounceback, linear: false, mass_correction: false, ghost_tau: None, bulk_tau: None };
         let mut s = Solver::new(geom, params, [1e-6, 0.0, 0.0]);
         let params_per_node = s.kernel_params().per_node();
         for _ in 0..3 {

@@ -163,7 +163,20 @@ pub struct CaseConfig {
     /// tau); set by the wall calibration of the RR collision (SolverParams)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ghost_tau: Option<f64>,
+    /// relaxation time of the trace of the non-equilibrium stress (bulk
+    /// viscosity): RR (None = RR_BULK_TAU) or Stokes TRT (None = tau, set
+    /// by the wall calibration of RR runs)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_tau: Option<f64>,
 }
+
+/// The RR collision's default relaxation time of the stress trace: 1, the
+/// trace is reset every step like the ghost moments. This damps the
+/// acoustic modes that otherwise make RR diverge at tau -> 1/2 at high grid
+/// Reynolds numbers (phi = 0.4, Re = 300, d = 16: plain RR diverges by step
+/// 3665, this holds; README), while a steady incompressible flow does not see
+/// the bulk viscosity (div u = O(Ma^2)).
+pub const RR_BULK_TAU: f64 = 1.0;
 
 impl CaseConfig {
     /// A case with defaults for everything but the essentials.
@@ -189,6 +202,7 @@ impl CaseConfig {
             tau_minus_max: None,
             diagonal_flow: false,
             ghost_tau: None,
+            bulk_tau: None,
         }
     }
 
@@ -217,6 +231,12 @@ impl CaseConfig {
         if let Some(t) = self.ghost_tau {
             check_range("ghost_tau", t, Range::open_closed(0.5, 1e6))?;
         }
+        if let Some(t) = self.bulk_tau {
+            check_range("bulk_tau", t, Range::open_closed(0.5, 1e6))?;
+            if !(self.collision == Collision::Rr || (self.collision == Collision::Trt && self.re == 0.0)) {
+                return Err(CalibError::invalid("bulk_tau", t, "unset unless collision = rr (or trt at re = 0)"));
+            }
+        }
         if let Some(t) = self.tau_minus_max {
             check_range("tau_minus_max", t, Range::open_closed(0.5, 100.0))?;
         }
@@ -224,6 +244,14 @@ impl CaseConfig {
             return Err(CalibError::invalid("size_ratio", self.size_ratio, "1 unless lattice = random"));
         }
         Ok(())
+    }
+
+    /// The stress-trace relaxation time the case runs with (None: tau).
+    pub fn bulk_tau_eff(&self) -> Option<f64> {
+        match (self.collision, self.bulk_tau) {
+            (Collision::Rr, None) => Some(RR_BULK_TAU),
+            (_, b) => b,
+        }
     }
 
     /// Whether the array is bidisperse.
@@ -280,6 +308,10 @@ pub struct CaseResult {
     pub u_max: f64,
     /// TRT magic parameter the case ran with
     pub magic: f64,
+    /// relaxation time of the stress trace (bulk viscosity) it ran with,
+    /// when not tau
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_tau: Option<f64>,
     /// Stokes ratio F0(configured Lambda)/F0(Lambda run) applied to F and K
     /// (1 when no tau- cap was needed)
     pub stokes_ratio: f64,
@@ -394,14 +426,14 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
     let mut g = f_est * 3.0 * PI * nu * dm * us0 * n_eq / nf;
     // the Lambda the wall sees: lowered by the tau- cap (TRT), or the
     // recursive regularised collision's (tau - 1/2)/2 (its Stokes limit is TRT
-    // with omega- = 1); a value below the configured magic is calibrated by
-    // two TRT Stokes runs on the same geometry (below)
+    // with omega- = 1); a capped TRT run and every RR run are calibrated by
+    // two Stokes runs on the same geometry (below)
     let magic = match cfg.tau_minus_max {
         _ if !linear && cfg.collision == Collision::Rr => (tau - 0.5) * 0.5,
         Some(tm) if !linear && cfg.collision != Collision::Bgk => cfg.magic.min((tau - 0.5) * (tm - 0.5)),
         _ => cfg.magic,
     };
-    let params = SolverParams { tau, magic, collision: cfg.collision, boundary: cfg.boundary, linear, mass_correction: !linear, ghost_tau: cfg.ghost_tau };
+    let params = SolverParams { tau, magic, collision: cfg.collision, boundary: cfg.boundary, linear, mass_correction: !linear, ghost_tau: cfg.ghost_tau, bulk_tau: cfg.bulk_tau_eff() };
     // unit vector of the driving force; F, Re and the momentum exchange are
     // taken along it
     let e = if cfg.diagonal_flow { [1.0 / 3f64.sqrt(); 3] } else { [1.0, 0.0, 0.0] };
@@ -572,6 +604,7 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
         g,
         u_max: f64::NAN,
         magic,
+        bulk_tau: cfg.bulk_tau_eff(),
         stokes_ratio: 1.0,
     };
     if let Some((mut f, mut re, rho, mem, us, umax)) = last {
@@ -622,6 +655,11 @@ pub fn run_case(cfg: &CaseConfig) -> Result<CaseResult> {
                 // SolverParams::ghost_tau): odd modes at tau (Lambda = m =
                 // (tau - 1/2)/2), even ghosts at 1/2 + 1/(4 (tau - 1/2))
                 c.ghost_tau = if own { Some(0.5 + 0.25 / (tau - 0.5)) } else { None };
+                // and the stress trace likewise: RR's (bulk_tau - 1/2) times
+                // its odd 1/2, over the odd (tau - 1/2) of the scaled run
+                // (bulk_tau = 1: the ghosts' rate; bulk_tau = tau: tau' = 1)
+                let tb = cfg.bulk_tau_eff().unwrap_or(tau);
+                c.bulk_tau = if own { Some(0.5 + (tb - 0.5) * 0.5 / (tau - 0.5)) } else { None };
                 c.tol = cfg.tol.min(1e-4);
                 let r = run_case(&c)?;
                 res.wall_s += r.wall_s;

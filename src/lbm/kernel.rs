@@ -42,6 +42,10 @@ pub struct KernelParams {
     /// linear only: omega of the even ghost moments (equals op for TRT; a
     /// different value takes the per-node path, `collide_ghost`)
     pub og: f64,
+    /// omega of the trace of the non-equilibrium stress (bulk viscosity
+    /// zeta = (2/3) c_s^2 (1/ob - 1/2), lattice units); equals op except for the
+    /// RR collision (`bulk_tau`) and the linear ghost path, `collide_ghost`
+    pub ob: f64,
     /// body force per unit volume on fluid nodes
     pub g: [f64; 3],
     /// Stokes (linear) equilibrium and forcing
@@ -60,7 +64,7 @@ pub struct KernelParams {
 impl KernelParams {
     /// collisions that take the per-node path (not the chunked TRT/BGK one)
     pub fn per_node(&self) -> bool {
-        self.regularized || self.recursive || (self.linear && self.og != self.op)
+        self.regularized || self.recursive || (self.linear && (self.og != self.op || self.ob != self.op))
     }
 }
 
@@ -116,26 +120,32 @@ pub(super) fn h2_project(m: [f64; 6]) -> [f64; 10] {
 }
 
 /// Linear TRT with a separate rate og for the even ghost moments (the even
-/// non-equilibrium minus its second-order Hermite part):
-///   f+* = w rho + (1 - w+) w 9/2 H2:N + (1 - og) G,  G = f+ - w rho - w 9/2 H2:N,
-///   N = sum H2 f;  odd part as TRT (e- = 3 w c.j, S- = 3 w c.g).
-/// With og = w+ it is `collide`'s linear TRT.
+/// non-equilibrium minus its second-order Hermite part) and ob for the trace
+/// of the stress:
+///   f+* = w rho + (1 - w+) w 9/2 H2:N' + (1 - ob) w 9/2 H2:N'' + (1 - og) G,
+///   G = f+ - w rho - w 9/2 H2:N,  N = sum H2 f = N' + N'',  N'' = (tr N/3) I;
+///   odd part as TRT (e- = 3 w c.j, S- = 3 w c.g).
+/// With og = ob = w+ it is `collide`'s linear TRT.
 #[inline(always)]
 pub fn collide_ghost(f: &mut [f64; Q], p: &KernelParams) {
     let g = p.g;
     let (rho, d, s, [jx, jy, jz]) = pair_moments(f, g);
-    let cnc = h2_project(h2_moments(&s, rho));
-    let (rs, rg) = (1.0 - p.op, 1.0 - p.og);
+    let n = h2_moments(&s, rho);
+    let cnc = h2_project(n);
+    // H2_q : (tr N/3) I = (tr N/3)(c_q^2 - 1): -1 at rest, 0 on the axes, 1 on the diagonals
+    let t3 = (n[0] + n[1] + n[2]) / 3.0;
+    let (rs, rg, rb) = (1.0 - p.op, 1.0 - p.og, 1.0 - p.ob);
     let om = p.om;
     let fm = 1.0 - 0.5 * om;
     let h0 = W[0] * 4.5 * cnc[0];
-    f[0] = W[0] * rho + rs * h0 + rg * (f[0] - W[0] * rho - h0);
+    f[0] = W[0] * rho + rs * h0 - (rb - rs) * W[0] * 4.5 * t3 + rg * (f[0] - W[0] * rho - h0);
     let pj = proj([jx, jy, jz]);
     let pg = proj(g);
     for q in 1..10 {
         let w = W[q];
         let h = w * 4.5 * cnc[q];
-        let a = w * rho + rs * h + rg * (0.5 * s[q] - w * rho - h);
+        let ht = if q > 3 { (rb - rs) * w * 4.5 * t3 } else { 0.0 };
+        let a = w * rho + rs * h + ht + rg * (0.5 * s[q] - w * rho - h);
         let b = 0.5 * d[q] - om * (0.5 * d[q] - 3.0 * w * pj[q]) + fm * 3.0 * w * pg[q];
         f[q] = a + b;
         f[q + 9] = a - b;
@@ -163,9 +173,10 @@ pub fn collide(f: &mut [f64; Q], p: &KernelParams) {
     if p.recursive {
         return super::rr::rr_collide(f, p);
     }
-    if p.linear && p.og != p.op {
+    if p.linear && (p.og != p.op || p.ob != p.op) {
         return collide_ghost(f, p);
     }
+    debug_assert!(p.ob == p.op, "a separate bulk rate needs the RR or the linear ghost path");
     let g = p.g;
     let (rho, d, s, [jx, jy, jz]) = pair_moments(f, g);
     let op = p.op;

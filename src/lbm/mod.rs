@@ -17,7 +17,11 @@
 //!   to Re/d = 19 at phi 0.2 and 6 at phi 0.4, bounce-back, 16 spheres). Its
 //!   wall sits at Lambda = (tau - 1/2)/2; each run is calibrated by the Stokes
 //!   ratio of its own linear form, computed at tau = 1 through the exact
-//!   even/odd scaling (SolverParams::ghost_tau).
+//!   even/odd scaling (SolverParams::ghost_tau, bulk_tau).
+//! - RR resets the trace of the non-equilibrium stress as well (bulk_tau = 1,
+//!   a large bulk viscosity): with a mean interstitial lattice speed of 0.03
+//!   that holds phi 0.4 at Re 300 from d = 16 (plain RR diverges there at
+//!   any speed tried); the steady drag moves by 0.1 % (phi 0.4, Re 100).
 //! - Small periodic boxes put each sphere in the wake of its image at finite
 //!   Re when the flow is along a box axis (phi 0.2, Re 100, 16 spheres:
 //!   -22 %); driving along the box diagonal (`diagonal_flow`) moves that

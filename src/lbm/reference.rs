@@ -128,7 +128,9 @@ pub fn reference_step(geom: &Geometry, boundary: Boundary, p: &KernelParams, src
 /// generic Hermite tensors: f* = f_eq(rho, u) + (1 - w) f_neq + (1 - w/2) F
 /// projected on the D3Q19 basis {1, c, H2, H+_k, H-_k}, where f_neq has the
 /// first-order part -g/2 and the second- and third-order moments N and
-/// A = u N + perms, and the force F (Guo) has moments g and u g + g u.
+/// A = u N + perms, and the force F (Guo) has moments g and u g + g u; the
+/// trace parts of N and of u g + g u relax with ob instead of w (bulk), and
+/// A is built from the post-collision N.
 fn rr_reference(f: &[f64; Q], p: &KernelParams, out: &mut dyn FnMut(usize, f64)) {
     let cf = |q: usize, a: usize| C[q][a] as f64;
     let rho: f64 = f.iter().sum();
@@ -153,8 +155,22 @@ fn rr_reference(f: &[f64; Q], p: &KernelParams, out: &mut dyn FnMut(usize, f64))
             nn[a][b] = m - rho * u[a] * u[b] + 0.5 * (u[a] * g[b] + u[b] * g[a]) * if p.linear { 0.0 } else { 1.0 };
         }
     }
-    // full third-order tensor T = rho u u u + (1 - w) (u N + perms)
-    let t = |a: usize, b: usize, c: usize| rho * u[a] * u[b] * u[c] + (1.0 - w) * (u[a] * nn[b][c] + u[b] * nn[a][c] + u[c] * nn[a][b]);
+    // post-collision stress: deviatoric part times (1 - w), trace times (1 - ob)
+    let delta = |a: usize, b: usize| if a == b { 1.0 } else { 0.0 };
+    let tr3 = (nn[0][0] + nn[1][1] + nn[2][2]) / 3.0;
+    let mut ns = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            ns[a][b] = (1.0 - w) * (nn[a][b] - delta(a, b) * tr3) + (1.0 - p.ob) * delta(a, b) * tr3;
+        }
+    }
+    let ug3 = (u[0] * g[0] + u[1] * g[1] + u[2] * g[2]) * 2.0 / 3.0;
+    let force2 = |a: usize, b: usize| {
+        let s = u[a] * g[b] + u[b] * g[a];
+        (1.0 - 0.5 * w) * (s - delta(a, b) * ug3) + (1.0 - 0.5 * p.ob) * delta(a, b) * ug3
+    };
+    // full third-order tensor T = rho u u u + u N* + perms
+    let t = |a: usize, b: usize, c: usize| rho * u[a] * u[b] * u[c] + u[a] * ns[b][c] + u[b] * ns[a][c] + u[c] * ns[a][b];
     let h3 = |q: usize, a: usize, b: usize, c: usize| {
         let d = |x: usize, y: usize| if x == y { 1.0 / 3.0 } else { 0.0 };
         cf(q, a) * cf(q, b) * cf(q, c) - d(a, b) * cf(q, c) - d(a, c) * cf(q, b) - d(b, c) * cf(q, a)
@@ -170,7 +186,7 @@ fn rr_reference(f: &[f64; Q], p: &KernelParams, out: &mut dyn FnMut(usize, f64))
         for a in 0..3 {
             for b in 0..3 {
                 let fo = if p.linear { 0.0 } else { 1.0 };
-                let m = fo * rho * u[a] * u[b] + (1.0 - w) * nn[a][b] + fo * (1.0 - 0.5 * w) * (u[a] * g[b] + u[b] * g[a]);
+                let m = fo * rho * u[a] * u[b] + ns[a][b] + fo * force2(a, b);
                 v += 4.5 * h2(q, a, b) * m;
             }
         }

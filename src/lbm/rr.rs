@@ -10,16 +10,23 @@ use super::lattice::{Q, W};
 /// Guo forcing in Hermite form:
 ///
 ///   f*_q = w_q [ rho + 3 c.(j + g/2) + 9/2 H2_q : M + t_q ],
-///   M = rho u u + (1 - w) N + (1 - w/2) (u g + g u),
+///   M = rho u u + N* + (1 - w/2) S' + (1 - wb/2) S'',
+///   N* = (1 - w) N' + (1 - wb) N''   (post-collision non-equilibrium stress),
 ///   N = sum H2 f - rho u u + (u g + g u)/2   (non-equilibrium stress, Guo-corrected),
 ///   t_q = 27/2 sum_k H+_kq P_k + 9/2 sum_k H-_kq M_k,
 ///
-/// with j = rho u = sum c f + g/2, H2 = c c - I/3, and the three pairs of
-/// third-order Hermite polynomials D3Q19 resolves, H+ = H_xxy + H_yzz,
+/// with j = rho u = sum c f + g/2, H2 = c c - I/3, S = u g + g u, and ' the
+/// deviatoric and '' the trace part ((tr X/3) I) of a tensor: the shear
+/// stress relaxes with w = 1/tau, its trace with wb = 1/bulk_tau (bulk
+/// viscosity zeta = (2/3) c_s^2 (bulk_tau - 1/2); wb = w is the plain RR,
+/// wb = 1 resets the trace like the ghosts, which damps the acoustic modes
+/// that make tau -> 1/2 unstable at high grid Reynolds numbers; Dellar 2001,
+/// Phys. Rev. E 64, 031203). D3Q19 resolves three pairs of
+/// third-order Hermite polynomials, H+ = H_xxy + H_yzz,
 /// H- = H_xxy - H_yzz (and x, z alike); P_k, M_k are the same sums and
-/// differences of T_abc = rho u_a u_b u_c + (1 - w) A_abc, the third-order
+/// differences of T_abc = rho u_a u_b u_c + A_abc, the third-order
 /// equilibrium plus the recursive non-equilibrium
-/// A_abc = u_a N_bc + u_b N_ac + u_c N_ab. The ghost moments are reset
+/// A_abc = u_a N*_bc + u_b N*_ac + u_c N*_ab. The ghost moments are reset
 /// to these values every step (no free odd or even ghost modes), which is
 /// what keeps tau -> 1/2 stable where TRT is not. In Stokes flow (the linear
 /// variant: no u terms) the odd part equals TRT's with w- = 1, so a
@@ -31,10 +38,13 @@ pub fn rr_collide(f: &mut [f64; Q], p: &KernelParams) {
     let w = p.op;
     let r = 1.0 - w;
     let h = 1.0 - 0.5 * w;
+    // the trace parts relax with ob instead: (rb - r) and (hb - h) times tr/3
+    let (rb, hb) = (1.0 - p.ob, 1.0 - 0.5 * p.ob);
     let [pxx, pyy, pzz, pxy, pxz, pyz] = h2_moments(&s, rho);
     // second-order coefficient M and third-order combinations
     let (m, t) = if p.linear {
-        ([r * pxx, r * pyy, r * pzz, r * pxy, r * pxz, r * pyz], [0.0; 6])
+        let dn = (rb - r) * (pxx + pyy + pzz) / 3.0;
+        ([r * pxx + dn, r * pyy + dn, r * pzz + dn, r * pxy, r * pxz, r * pyz], [0.0; 6])
     } else {
         let inv = 1.0 / rho;
         let (ux, uy, uz) = (jx * inv, jy * inv, jz * inv);
@@ -44,21 +54,26 @@ pub fn rr_collide(f: &mut [f64; Q], p: &KernelParams) {
         let nxy = pxy - rho * ux * uy + 0.5 * (ux * g[1] + uy * g[0]);
         let nxz = pxz - rho * ux * uz + 0.5 * (ux * g[2] + uz * g[0]);
         let nyz = pyz - rho * uy * uz + 0.5 * (uy * g[2] + uz * g[1]);
+        // post-collision stress N* and the trace correction of the force term
+        let dn = (rb - r) * (nxx + nyy + nzz) / 3.0;
+        let ds = (hb - h) * 2.0 * (ux * g[0] + uy * g[1] + uz * g[2]) / 3.0;
+        let (nxx, nyy, nzz) = (r * nxx + dn, r * nyy + dn, r * nzz + dn);
+        let (nxy, nxz, nyz) = (r * nxy, r * nxz, r * nyz);
         let m = [
-            rho * ux * ux + r * nxx + 2.0 * h * ux * g[0],
-            rho * uy * uy + r * nyy + 2.0 * h * uy * g[1],
-            rho * uz * uz + r * nzz + 2.0 * h * uz * g[2],
-            rho * ux * uy + r * nxy + h * (ux * g[1] + uy * g[0]),
-            rho * ux * uz + r * nxz + h * (ux * g[2] + uz * g[0]),
-            rho * uy * uz + r * nyz + h * (uy * g[2] + uz * g[1]),
+            rho * ux * ux + nxx + 2.0 * h * ux * g[0] + ds,
+            rho * uy * uy + nyy + 2.0 * h * uy * g[1] + ds,
+            rho * uz * uz + nzz + 2.0 * h * uz * g[2] + ds,
+            rho * ux * uy + nxy + h * (ux * g[1] + uy * g[0]),
+            rho * ux * uz + nxz + h * (ux * g[2] + uz * g[0]),
+            rho * uy * uz + nyz + h * (uy * g[2] + uz * g[1]),
         ];
-        // T_abc = rho u_a u_b u_c + (1 - w)(u_a N_bc + u_b N_ac + u_c N_ab)
-        let txxy = rho * ux * ux * uy + r * (2.0 * ux * nxy + uy * nxx);
-        let tyzz = rho * uy * uz * uz + r * (2.0 * uz * nyz + uy * nzz);
-        let txyy = rho * ux * uy * uy + r * (2.0 * uy * nxy + ux * nyy);
-        let txzz = rho * ux * uz * uz + r * (2.0 * uz * nxz + ux * nzz);
-        let txxz = rho * ux * ux * uz + r * (2.0 * ux * nxz + uz * nxx);
-        let tyyz = rho * uy * uy * uz + r * (2.0 * uy * nyz + uz * nyy);
+        // T_abc = rho u_a u_b u_c + u_a N*_bc + u_b N*_ac + u_c N*_ab
+        let txxy = rho * ux * ux * uy + 2.0 * ux * nxy + uy * nxx;
+        let tyzz = rho * uy * uz * uz + 2.0 * uz * nyz + uy * nzz;
+        let txyy = rho * ux * uy * uy + 2.0 * uy * nxy + ux * nyy;
+        let txzz = rho * ux * uz * uz + 2.0 * uz * nxz + ux * nzz;
+        let txxz = rho * ux * ux * uz + 2.0 * ux * nxz + uz * nxx;
+        let tyyz = rho * uy * uy * uz + 2.0 * uy * nyz + uz * nyy;
         (m, [txxy + tyzz, txxy - tyzz, txyy + txzz, txzz - txyy, txxz + tyyz, tyyz - txxz])
     };
     let [p1, m1, p2, m2, p3, m3] = t;
@@ -120,13 +135,13 @@ mod tests {
     }
 
     /// Mass is conserved and the momentum gains the body force g per step,
-    /// linear and nonlinear, for any omega.
+    /// linear and nonlinear, for any omega and bulk omega.
     #[test]
     fn conserves_mass_and_momentum() {
         for linear in [false, true] {
-            for (k, op) in [0.6, 1.0, 1.9, 1.99].into_iter().enumerate() {
+            for (k, (op, ob)) in [(0.6, 0.6), (1.0, 1.0), (1.9, 1.9), (1.99, 1.99), (1.99, 1.0), (0.6, 1.5)].into_iter().enumerate() {
                 let g = [2e-4, -1e-4, 5e-5];
-                let p = KernelParams { op, om: op, og: op, g, linear, regularized: false, recursive: true };
+                let p = KernelParams { op, om: op, og: op, g, linear, regularized: false, recursive: true, ob };
                 let mut f = state(k as u64 + 3);
                 let (r0, j0) = moments(&f);
                 rr_collide(&mut f, &p);
@@ -144,11 +159,11 @@ mod tests {
     /// non-equilibrium stress is zero: the third-order terms are orthogonal to H2).
     #[test]
     fn equilibrium_is_fixed_point() {
-        let p1 = KernelParams { op: 1.0, om: 1.0, og: 1.0, g: [0.0; 3], linear: false, regularized: false, recursive: true };
+        let p1 = KernelParams { op: 1.0, om: 1.0, og: 1.0, ob: 1.0, g: [0.0; 3], linear: false, regularized: false, recursive: true };
         let mut feq = state(11);
         rr_collide(&mut feq, &p1);
-        for op in [0.55, 1.3, 1.98] {
-            let p = KernelParams { op, om: op, ..p1 };
+        for (op, ob) in [(0.55, 0.55), (1.3, 1.3), (1.98, 1.98), (1.98, 1.0), (0.55, 1.7)] {
+            let p = KernelParams { op, om: op, ob, ..p1 };
             let mut f = feq;
             rr_collide(&mut f, &p);
             for q in 0..Q {
@@ -158,21 +173,27 @@ mod tests {
     }
 
     /// The non-equilibrium stress relaxes by exactly (1 - omega) per step
-    /// (no force, linear: N* = (1 - w) N); second-order moments tell.
+    /// in its deviatoric part and (1 - omega_b) in its trace (no force,
+    /// linear: N* = (1 - w) N' + (1 - wb) N''); second-order moments tell.
     #[test]
     fn stress_relaxes_by_one_minus_omega() {
-        let op = 1.7;
-        let p = KernelParams { op, om: op, og: op, g: [0.0; 3], linear: true, regularized: false, recursive: true };
-        let mut f = state(5);
         let pi = |f: &[f64; Q], a: usize, b: usize| -> f64 {
             let rho: f64 = f.iter().sum();
             (0..Q).map(|q| (C[q][a] * C[q][b]) as f64 * f[q]).sum::<f64>() - if a == b { rho / 3.0 } else { 0.0 }
         };
-        let before = [pi(&f, 0, 0), pi(&f, 0, 1), pi(&f, 1, 2)];
-        rr_collide(&mut f, &p);
-        let after = [pi(&f, 0, 0), pi(&f, 0, 1), pi(&f, 1, 2)];
-        for k in 0..3 {
-            assert!((after[k] - (1.0 - op) * before[k]).abs() < 1e-15, "{k}: {} vs {}", after[k], (1.0 - op) * before[k]);
+        // [xx - yy, xy, yz, trace]
+        let parts = |f: &[f64; Q]| [pi(f, 0, 0) - pi(f, 1, 1), pi(f, 0, 1), pi(f, 1, 2), pi(f, 0, 0) + pi(f, 1, 1) + pi(f, 2, 2)];
+        for (op, ob) in [(1.7, 1.7), (1.7, 1.0), (1.2, 0.5)] {
+            let p = KernelParams { op, om: op, og: op, g: [0.0; 3], linear: true, regularized: false, recursive: true, ob };
+            let mut f = state(5);
+            let before = parts(&f);
+            assert!(before.iter().all(|x| x.abs() > 1e-4), "{before:?}");
+            rr_collide(&mut f, &p);
+            let after = parts(&f);
+            for k in 0..4 {
+                let want = if k == 3 { 1.0 - ob } else { 1.0 - op } * before[k];
+                assert!((after[k] - want).abs() < 1e-15, "op {op} ob {ob}, {k}: {} vs {want}", after[k]);
+            }
         }
     }
 }

@@ -89,6 +89,11 @@ pub struct SolverParams {
     /// odd modes at 1) equals tau' = 1 with odd modes at tau and ghosts at
     /// 1/2 + 1/(4 (tau - 1/2)), which converges as fast as any tau = 1 run
     pub ghost_tau: Option<f64>,
+    /// relaxation time of the trace of the non-equilibrium stress (bulk
+    /// viscosity), RR and linear TRT only (None = tau). RR runs use 1 by
+    /// default (CaseConfig::bulk_tau); the Stokes wall calibration maps it
+    /// like the ghosts, to 1/2 + (bulk_tau - 1/2)/(2 (tau - 1/2)) at tau' = 1
+    pub bulk_tau: Option<f64>,
 }
 
 /// Macroscopic sums over the fluid nodes.
@@ -148,7 +153,11 @@ impl Solver {
             Some(t) if self.params.linear && self.params.collision == Collision::Trt => 1.0 / t,
             _ => op,
         };
-        KernelParams { op, om, og, g: self.g, linear: self.params.linear, regularized, recursive }
+        let ob = match self.params.bulk_tau {
+            Some(t) if recursive || (self.params.linear && self.params.collision == Collision::Trt) => 1.0 / t,
+            _ => op,
+        };
+        KernelParams { op, om, og, ob, g: self.g, linear: self.params.linear, regularized, recursive }
     }
 
     /// Writes the boundary values into the solid slots of `f`; returns the

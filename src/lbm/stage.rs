@@ -95,6 +95,10 @@ pub struct SweepGroup {
     /// flow along the box diagonal (CaseConfig::diagonal_flow)
     #[serde(default)]
     pub diagonal_flow: bool,
+    /// RR: relaxation time of the stress trace (CaseConfig::bulk_tau;
+    /// unset = RR_BULK_TAU)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_tau: Option<f64>,
 }
 
 /// The stage configuration.
@@ -169,6 +173,7 @@ pub fn cases(cfg: &LbmConfig) -> Vec<SweepCase> {
                         c.u_lattice = g.u_lattice;
                         c.tau_minus_max = g.tau_minus_max;
                         c.diagonal_flow = g.diagonal_flow;
+                        c.bulk_tau = g.bulk_tau;
                         out.push(SweepCase { group: gi, phi_nominal: phi, cfg: c });
                     }
                 }
@@ -212,6 +217,7 @@ fn failed_result(c: &CaseConfig, msg: String) -> CaseResult {
         g: f64::NAN,
         u_max: f64::NAN,
         magic: c.magic,
+        bulk_tau: c.bulk_tau_eff(),
         stokes_ratio: f64::NAN,
     }
 }

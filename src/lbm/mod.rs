@@ -21,7 +21,8 @@
 //! - RR resets the trace of the non-equilibrium stress as well (bulk_tau = 1,
 //!   a large bulk viscosity): with a mean interstitial lattice speed of 0.03
 //!   that holds phi 0.4 at Re 300 from d = 16 (plain RR diverges there at
-//!   any speed tried); the steady drag moves by 0.1 % (phi 0.4, Re 100).
+//!   the speeds tried, 0.03, 0.05 and 0.08); the steady drag moves by 0.1 %
+//!   (phi 0.4, Re 100).
 //! - Small periodic boxes put each sphere in the wake of its image at finite
 //!   Re when the flow is along a box axis (phi 0.2, Re 100, 16 spheres:
 //!   -22 %); driving along the box diagonal (`diagonal_flow`) moves that

@@ -41,16 +41,19 @@ pub struct Machine {
 }
 
 impl Default for Machine {
-    /// Costs measured on this 2-core machine (README "Performance"):
-    /// random arrays at φ 0.4, d 16, 96³, 22-24 MLUPS on 2 cores, i.e.
-    /// 90 ns per update and core (φ 0.2: 50 ns); DPM 1.6·10⁷ particle steps
-    /// per core-second; STREAM copy 27 GB/s over 2 cores. Target: 64-core nodes with 300 GB/s, a 2 µs, 10 GB/s
-    /// network (InfiniBand class).
+    /// Costs measured on this 2-core machine: LBM 62 ns per fluid-node
+    /// update and core, the quick preset's whole LBM stage (340 s idle on 2
+    /// cores for 1.097·10¹⁰ updates with the list layout and warm-started
+    /// ladders, 21 Dec; setup, wall calibration and extrapolation included);
+    /// DPM 1.6·10⁷ soft-sphere particle steps per core-second (hard-sphere
+    /// collisions converted in cost.rs); STREAM copy 27 GB/s over 2 cores.
+    /// Target: 64-core nodes with 300 GB/s, a 2 µs, 10 GB/s network
+    /// (InfiniBand class).
     fn default() -> Self {
         Machine {
             nodes: 16,
             cores: 64,
-            lbm_s_per_update: 90e-9,
+            lbm_s_per_update: 62e-9,
             here_bw_per_core_gbs: 13.5,
             mem_bw_gbs: 300.0,
             dpm_s_per_particle_step: 1.0 / 1.6e7,
@@ -149,7 +152,10 @@ fn schedule(stage: &str, jobs: &[Job], m: &Machine, rule: &SplitRule) -> StagePl
 pub fn plan(lbm: &LbmConfig, dpm: &DpmConfig, m: &Machine) -> Result<Vec<StagePlan>> {
     let bw_core = m.mem_bw_gbs / m.cores.max(1) as f64;
     let lbm_cost = m.lbm_s_per_update * (m.here_bw_per_core_gbs / bw_core).max(1.0);
-    let lj: Vec<Job> = cases(lbm).iter().map(|c| Job { t1: cost::lbm_cost(&c.cfg) * lbm_cost, steps: cost::lbm_steps(&c.cfg), edge: cost::lbm_edge(&c.cfg) }).collect();
+    let lj: Vec<Job> = cases(lbm)
+        .iter()
+        .map(|c| Job { t1: cost::lbm_sweep_cost(&c.cfg, lbm.warm_start) * lbm_cost, steps: cost::lbm_steps(&c.cfg), edge: cost::lbm_edge(&c.cfg) })
+        .collect();
     // DPM cases are not split (no spatial decomposition of the DPM here)
     let dj: Vec<Job> = dpm.cases()?.iter().map(|s| Job { t1: cost::dpm_cost(s) * m.dpm_s_per_particle_step, steps: 0.0, edge: 0.0 }).collect();
     // the LBM sweep's split knobs; DPM cases have no z layers (edge 0): never split

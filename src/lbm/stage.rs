@@ -336,7 +336,7 @@ pub fn run_stage(cfg: &LbmConfig, store: &Store, force: bool) -> Result<StageOut
         .iter()
         .map(|t| Planned {
             key: t.iter().map(|&i| case_key(&all[i].cfg)).collect::<Vec<_>>().join("\n"),
-            cost: t.iter().map(|&i| cost::lbm_cost(&all[i].cfg)).sum(),
+            cost: t.iter().map(|&i| cost::lbm_sweep_cost(&all[i].cfg, cfg.warm_start)).sum(),
         })
         .collect();
     cost::refine(&mut plan, &cost::measured(&store.root, "lbm", &lbm_task_work));

@@ -164,6 +164,7 @@ fn soft_bench(spec: &BenchSpec) -> Result<Value> {
     let threads = rayon::current_num_threads();
     let mut s = sim.clone();
     s.parallel = threads > 1;
+    let b0 = s.list.builds;
     let r_pool = timed(&mut s, spec.steps);
     Ok(json!({
         "engine": "soft-sphere",
@@ -179,6 +180,7 @@ fn soft_bench(spec: &BenchSpec) -> Result<Value> {
         "per_core": r_pool / threads as f64,
         "neighbours_per_particle": 2.0 * sim.list.pairs_listed() as f64 / sim.n() as f64,
         "contacts_per_particle": sim.sums.contacts as f64 / sim.n() as f64,
+        "list_builds_timed": s.list.builds - b0,
         "theta_after_warmup": sim.theta(),
         "warmup_steps": warm,
         "note": "full velocity-Verlet step incl. list rebuilds and kinetic stress; freely cooling (no thermostat), dt = t_c/50, warm-up 600 steps at 5 dt as the LAMMPS peer",

@@ -218,10 +218,17 @@ impl Ctx<'_> {
 const BLOCK: usize = 64;
 const _: () = assert!(BLOCK.is_power_of_two());
 
-/// |x_i − x_j|² with the minimum image.
+/// |x_i − x_j|² with the minimum image, branch-free: per axis
+/// |d| or l − |d| (= ±`min_image(d)` exactly, since d − l = −(l − d) and
+/// d + l = l − (−d) in IEEE arithmetic), so r² is bitwise the r² of
+/// `Ctx::contact` and the touching set is the same.
 #[inline(always)]
-fn dist2(xi: [f64; 3], xj: [f64; 3], l: [f64; 3], hl: [f64; 3]) -> f64 {
-    let r: [f64; 3] = std::array::from_fn(|a| min_image(xi[a] - xj[a], l[a], hl[a]));
+pub(crate) fn dist2(xi: [f64; 3], xj: [f64; 3], l: [f64; 3], hl: [f64; 3]) -> f64 {
+    let r: [f64; 3] = std::array::from_fn(|a| {
+        let d = (xi[a] - xj[a]).abs();
+        let w = l[a] - d;
+        if d > hl[a] { w } else { d }
+    });
     r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
 }
 

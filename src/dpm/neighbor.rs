@@ -17,7 +17,7 @@
 //! the pair's new entry, through the sort permutation when the particles
 //! were reordered, with the sign flipped when the pair's lower index
 //! changed sides (a pair not in contact has ξ = 0, as before).
-use super::force::ForceSums;
+use super::force::{ForceSums, dist2};
 use crate::core::PeriodicBox;
 use rayon::prelude::*;
 
@@ -166,13 +166,10 @@ impl Cells {
 }
 
 #[inline(always)]
-pub(crate) fn min_image(mut d: f64, l: f64, hl: f64) -> f64 {
-    if d > hl {
-        d -= l;
-    } else if d < -hl {
-        d += l;
-    }
-    d
+pub(crate) fn min_image(d: f64, l: f64, hl: f64) -> f64 {
+    // selects, not jumps (the same values as d − l / d + l when |d| > l/2)
+    let (dn, up) = (d - l, d + l);
+    if d > hl { dn } else if d < -hl { up } else { d }
 }
 
 impl NeighborList {
@@ -412,9 +409,7 @@ impl BuildCtx<'_> {
                                     if (j as usize) <= i {
                                         continue;
                                     }
-                                    let xj = x[j as usize];
-                                    let r: [f64; 3] = std::array::from_fn(|q| min_image(xi[q] - xj[q], l[q], hl[q]));
-                                    if r[0] * r[0] + r[1] * r[1] + r[2] * r[2] < self.rc2 {
+                                    if dist2(xi, x[j as usize], l, hl) < self.rc2 {
                                         ch.idx.push(j);
                                     }
                                 }

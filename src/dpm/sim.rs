@@ -242,13 +242,12 @@ impl Sim {
             self.list.spinning(&mut self.spin);
         }
         // closing kick and the kinetic tensor in one pass
-        let kick = |v: &mut [[f64; 3]], f: &[[f64; 3]], p: &mut [f64; 6]| {
+        let kick = move |v: &mut [[f64; 3]], f: &[[f64; 3]], p: &mut [f64; 6]| {
             let mut s = [0.0; 6];
             for (v, f) in v.iter_mut().zip(f) {
-                for a in 0..3 {
-                    v[a] += h * f[a];
-                }
-                add_outer(&mut s, v);
+                let vn: [f64; 3] = std::array::from_fn(|a| v[a] + h * f[a]);
+                *v = vn;
+                add_outer(&mut s, &vn);
             }
             *p = s;
         };
@@ -332,23 +331,38 @@ struct Drift {
 
 impl Drift {
     /// v ← v + h F, x ← x + v dt (wrapped); returns the largest |v|².
+    /// Branch-free and with four running maxima (one per particle of a
+    /// group of 4): the wrap and the maxima are selects (the values of
+    /// `if y < 0 { y + l } else if y ≥ l { y − l }` and of `f64::max` over
+    /// the particles, bit for bit: a maximum does not depend on the order),
+    /// so the loop has no data-dependent jumps and no single loop-carried
+    /// max chain (the branchy form with one `f64::max` chain took 13 % of a
+    /// history-run profile).
     fn chunk(&self, x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]]) -> f64 {
         let (h, dt, l) = (self.h, self.dt, self.l);
-        let mut vmax2: f64 = 0.0;
-        for ((x, v), f) in x.iter_mut().zip(v.iter_mut()).zip(f) {
+        let one = |x: &mut [f64; 3], v: &mut [f64; 3], f: &[f64; 3]| -> f64 {
+            let (mut xn, mut vn) = (*x, *v);
             for a in 0..3 {
-                v[a] += h * f[a];
-                let mut y = x[a] + v[a] * dt;
-                if y < 0.0 {
-                    y += l[a];
-                } else if y >= l[a] {
-                    y -= l[a];
-                }
-                x[a] = y;
+                vn[a] += h * f[a];
+                let y = xn[a] + vn[a] * dt;
+                let (up, dn) = (y + l[a], y - l[a]);
+                xn[a] = if y < 0.0 { up } else if y >= l[a] { dn } else { y };
             }
-            vmax2 = vmax2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            (*x, *v) = (xn, vn);
+            vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2]
+        };
+        let max = |m: f64, s: f64| if s > m { s } else { m };
+        let mut m = [0.0f64; 4];
+        let (mut xs, mut vs, mut fs) = (x.chunks_exact_mut(4), v.chunks_exact_mut(4), f.chunks_exact(4));
+        for ((x, v), f) in (&mut xs).zip(&mut vs).zip(&mut fs) {
+            for q in 0..4 {
+                m[q] = max(m[q], one(&mut x[q], &mut v[q], &f[q]));
+            }
         }
-        vmax2
+        for ((x, v), f) in xs.into_remainder().iter_mut().zip(vs.into_remainder().iter_mut()).zip(fs.remainder()) {
+            m[0] = max(m[0], one(x, v, f));
+        }
+        max(max(m[0], m[1]), max(m[2], m[3]))
     }
 }
 

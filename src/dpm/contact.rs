@@ -233,11 +233,6 @@ pub struct NormalForce {
     /// Stiffness and damping at this overlap (`normal_coefficients`).
     pub k: f64,
     pub eta: f64,
-    /// Unit normal from j to i, r/|r|, and the distance |r|.
-    pub n: [f64; 3],
-    pub dist: f64,
-    /// Signed normal force magnitude k δ − η v_n (f = fmag n).
-    pub fmag: f64,
 }
 
 /// The normal force on i (linear or Hertz per `law.hertz`).
@@ -250,7 +245,7 @@ pub fn normal_force(law: &ContactLaw, r: [f64; 3], r2: f64, dv: [f64; 3]) -> Nor
     let vn = dv[0] * n[0] + dv[1] * n[1] + dv[2] * n[2];
     let (k, eta) = law.normal_coefficients(overlap);
     let fmag = k * overlap - eta * vn;
-    NormalForce { f: [fmag * n[0], fmag * n[1], fmag * n[2]], overlap, vn, k, eta, n, dist, fmag }
+    NormalForce { f: [fmag * n[0], fmag * n[1], fmag * n[2]], overlap, vn, k, eta }
 }
 
 /// Full pair force (normal + tangential + torque) on i. `wi`, `wj` are the
@@ -306,10 +301,8 @@ pub fn pair_force_spring(law: &ContactLaw, r: [f64; 3], r2: f64, dv: [f64; 3], w
     } else {
         (law.kt, law.gamma_t)
     };
-    // n_ij from i to j: −n of the normal force (its r/|r| as r · (1/|r|),
-    // one division, where −r/|r| took three)
-    let dist = nf.dist;
-    let nij = [-nf.n[0], -nf.n[1], -nf.n[2]];
+    let dist = r2.sqrt();
+    let nij = [-r[0] / dist, -r[1] / dist, -r[2] / dist];
     let arm = 0.5 * dist;
     let ws = [wi[0] + wj[0], wi[1] + wj[1], wi[2] + wj[2]];
     let wxn = cross(ws, nij);
@@ -337,8 +330,7 @@ pub fn pair_force_spring(law: &ContactLaw, r: [f64; 3], r2: f64, dv: [f64; 3], w
         x[a] += vt[a] * half;
     }
     let mut ft = [-kt * x[0] - gamma_t * vt[0], -kt * x[1] - gamma_t * vt[1], -kt * x[2] - gamma_t * vt[2]];
-    // |F_n| = |k δ − η v_n| (|n| = 1), no square root
-    let fnorm = nf.fmag.abs();
+    let fnorm = dot(fnv, fnv).sqrt();
     let cap = law.mu_t * fnorm;
     let ftm = dot(ft, ft).sqrt();
     if ftm > cap {

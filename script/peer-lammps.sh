@@ -42,5 +42,10 @@ for r in range(1, reps + 1):
     cal.append(json.load(open(f"calib.{r}.json")))
 best = max(cal, key=lambda c: c["particle_steps_per_s"])
 runs = " ".join(f"{a/1e6:.1f}/{c['particle_steps_per_s']/1e6:.1f}" for a, c in zip(lmp, cal))
-print(f"N = {n}: LAMMPS 2 ranks {max(lmp)/1e6:.1f} M particle-steps/s; calib {best['threads']} threads {best['particle_steps_per_s']/1e6:.1f} M; ratio {best['particle_steps_per_s']/max(lmp):.2f} (best of {reps}; runs LAMMPS/calib: {runs})")
+# each calib run follows its LAMMPS run within seconds, so the two usually
+# share the machine's state (this VM's speed flips by ~2x between minutes):
+# the median of the paired ratios is the steadier figure
+pairs = sorted(c["particle_steps_per_s"] / a for a, c in zip(lmp, cal))
+med = pairs[len(pairs) // 2] if len(pairs) % 2 else 0.5 * (pairs[len(pairs) // 2 - 1] + pairs[len(pairs) // 2])
+print(f"N = {n}: LAMMPS 2 ranks {max(lmp)/1e6:.1f} M particle-steps/s; calib {best['threads']} threads {best['particle_steps_per_s']/1e6:.1f} M; ratio {best['particle_steps_per_s']/max(lmp):.2f} (best of {reps}; runs LAMMPS/calib: {runs}); paired ratios median {med:.2f} ({pairs[0]:.2f}-{pairs[-1]:.2f})")
 PY

@@ -180,3 +180,59 @@ fn list_kernel_independent_of_thread_count_and_matches_on_large_box() {
         assert_eq!(m1, m2, "{sc:?}: forces differ between 1 and 2 threads");
     }
 }
+
+/// The link pass of an interpolated wall fused into the sweep (the default)
+/// equals the separate pass before each sweep bitwise, population by
+/// population, over steps of both AA parities, with steps that measure the
+/// force (a separate pass) in between and for 1 and 2 threads; on the box
+/// with several tasks of chunks, where a link's back node is often swept
+/// first (the case that once made the fused Zick & Homsy CLI force 0.5 %
+/// off).
+#[test]
+fn fused_link_pass_equals_separate_pass_bitwise() {
+    let mut spheres = Vec::new();
+    for (i, c) in [[10.2, 10.7, 9.9], [30.5, 8.1, 25.3], [20.0, 30.2, 12.4], [5.5, 28.8, 33.1], [38.9, 19.6, 3.2]].iter().enumerate() {
+        spheres.push(Sphere { center: *c, diameter: 11.0 + i as f64 * 0.7, species: 0 });
+    }
+    let big = Geometry::new(140, 40, 36, spheres, false);
+    for (name, geom) in [("small", small_geometry()), ("large", big)] {
+        for (b, lin, c) in [(Boundary::Cli, false, Collision::Trt), (Boundary::Bouzidi, true, Collision::Rr), (Boundary::Cli, true, Collision::Bgk)] {
+            let p = params(Scheme { boundary: b, linear: lin, collision: c, bulk_tau: None, mass_correction: false });
+            let g = [2e-4, -5e-5, 3e-5];
+            let dense = {
+                let mut d = Solver::new(geom.clone(), p, g);
+                for (i, v) in d.f.iter_mut().enumerate() {
+                    *v *= 1.0 + 0.01 * (((i * 7919) % 1000) as f64 / 1000.0 - 0.5);
+                }
+                d.f
+            };
+            let run = |fuse: bool, threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| {
+                    let mut s = ListSolver::<f64>::new(geom.clone(), p, g);
+                    s.set_fuse_links(fuse);
+                    s.set_post_collision(&dense);
+                    let mut out = Vec::new();
+                    for k in 0..9 {
+                        if k == 5 {
+                            out.push(s.step_measure().iter().flatten().copied().collect::<Vec<f64>>());
+                        } else {
+                            s.step();
+                        }
+                        out.push(s.post_collision());
+                    }
+                    out
+                })
+            };
+            let reference = run(false, 1);
+            for threads in [1, 2] {
+                let fused = run(true, threads);
+                for (k, (a, r)) in fused.iter().zip(&reference).enumerate() {
+                    if let Some(i) = (0..a.len()).find(|&i| a[i].to_bits() != r[i].to_bits()) {
+                        panic!("{name} {b:?} {c:?} threads {threads}: record {k} value {i}: fused {:e} vs separate {:e}", a[i], r[i]);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -183,9 +183,10 @@ pub fn link_pass<T: Storage>(lay: &Layout, links: &Links<T>, f: &mut [T], pass: 
 }
 
 /// The pass over links l0..l1; returns the mass deficit sum of f*_k - f_kb(t+1).
-/// With `side` (not null; local step only) f*_kb(x) of link l is side[l],
-/// the copy the remote step before kept (fused.rs), instead of slot kb of
-/// the back node, so that the pass reads only slots of the links' own nodes.
+/// With `side` (not null) f*_kb(x) of link l (b fluid) is side[l], the copy
+/// the sweep before kept (fused.rs), instead of its slot in the array (slot
+/// k of x in state A, slot kb of b in state B), so that the pass reads only
+/// slots no other chunk's sweep writes.
 ///
 /// SAFETY: f holds Q * stride values; l0..l1 are whole nodes' links; side
 /// null or holding links.len() values.
@@ -218,11 +219,13 @@ pub(super) unsafe fn chunk_pass<T: Storage>(lay: &Layout, links: &Links<T>, f: *
                 // f*_k(b) and f*_kb(x) in this state
                 let fb = || if pass.remote { get(kb * s + b as usize, w) } else { get(k * s + x, w) };
                 let fo = || {
-                    if pass.remote || b == u32::MAX {
+                    if b == u32::MAX {
                         get(k * s + x, w)
                     } else if !side.is_null() {
                         // SAFETY: li < links.len()
                         unsafe { (*side.add(li)).load(w) }
+                    } else if pass.remote {
+                        get(k * s + x, w)
                     } else {
                         get(kb * s + b as usize, w)
                     }

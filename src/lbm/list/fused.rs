@@ -84,14 +84,18 @@ impl Kind {
 
 /// The wall links of a sweep with an interpolated wall (boundary.rs).
 ///
-/// The link values of a chunk read only slots of the chunk's own nodes
-/// (boundary.rs module doc: f*_k(x) and, in state A, f*_k(b) and f*_kb(x)),
-/// except f*_kb(x) in state B, which sits at slot kb of the back node b,
-/// owned by another chunk that may already have been swept. The remote step
-/// therefore keeps a copy of f*_kb(x) per link (`side`), and the local step
-/// reads it there; so the link pass can run chunk by chunk inside the sweep,
-/// on data the sweep is about to load, with the same values as the separate
-/// pass.
+/// The link values of a chunk read slots of the chunk's own nodes
+/// (boundary.rs module doc: f*_k(x) in both states, f*_k(b) at slot kb of b
+/// in state A, which only x's remote step touches, and at slot k of x in
+/// state B), except f*_kb(x) (b = x - c_k fluid): in state A it sits at slot
+/// k of x, which b's remote step reads and overwrites with f*_k(b, t+1); in
+/// state B at slot kb of b, which b's local step overwrites. Where b's chunk
+/// is swept first (earlier in the order, or on another thread) the link
+/// would read the new value. Every sweep therefore keeps a copy of f*_kb(x)
+/// per link (`side`, taken from the chunk's output) and the next step's
+/// link values read it there; so the link pass runs chunk by chunk inside
+/// the sweep, on data the sweep is about to load, with bitwise the values
+/// of the separate pass (tests/lbm_list.rs).
 #[derive(Clone, Copy)]
 pub struct LinkFuse<'a, T: Storage> {
     pub links: &'a Links<T>,
@@ -116,10 +120,10 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
         if let (Some(l), Some((l0, l1))) = (lk, lr)
             && let Some(pass) = &l.pass
         {
-            let side = if remote { std::ptr::null() } else { l.side as *const T };
-            debug_assert!(remote || !side.is_null());
-            // SAFETY: the links of chunk c write only their own bounce-back slots
-            unsafe { chunk_pass(lay, l.links, f, l0, l1, pass, &mut [], side) };
+            debug_assert!(!l.side.is_null());
+            // SAFETY: the links of chunk c write only their own bounce-back
+            // slots and read their own side copies, kept by the sweep before
+            unsafe { chunk_pass(lay, l.links, f, l0, l1, pass, &mut [], l.side as *const T) };
         }
         let mut at = [std::ptr::null_mut::<T>(); Q];
         let mut direct = [true; Q];
@@ -161,7 +165,6 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
             }
         }
         if let (Some(l), Some((l0, l1))) = (lk, lr)
-            && remote
             && !l.side.is_null()
         {
             let links = l.links;
@@ -169,7 +172,9 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
                 if links.back[li] != u32::MAX {
                     let ck = links.cell_k[li];
                     let (m, k) = ((ck >> 5) as usize - i0, (ck & 31) as usize);
-                    // SAFETY: f*_kb(x) is population kb's output, written to set k at chunk position m
+                    // SAFETY: f*_kb(x) is population kb's output, written to
+                    // set k at chunk position m (R(x, k): slot kb of b from
+                    // state A, slot k of x from state B)
                     unsafe { *l.side.add(li) = *at[k].add(m) };
                 }
             }

@@ -17,12 +17,6 @@ use crate::lbm::lattice::{C, Q, W, node_velocity, opp};
 use crate::lbm::solver::{Boundary, Moments, SolverParams};
 use rayon::prelude::*;
 
-/// Whether a step's link pass may run inside the sweep (fused.rs
-/// `LinkFuse`). Off: with it, the Zick & Homsy SC CLI case of
-/// tests/lbm_layout.rs did not converge (F 5.848 against 5.818 dense) while
-/// tests/lbm_list.rs passed; not found yet (README, issue 12).
-const FUSE_LINKS: bool = false;
-
 /// Chunks per task of the (parallel) moment sums.
 const MTASK: usize = 64;
 
@@ -39,12 +33,13 @@ pub struct ListSolver<T: Storage> {
     links: Links<T>,
     f: AlignedVec<T>,
     scratch: LinkScratch,
-    /// per-link copies of f*_kb(x) for the fused link pass of a local step
-    /// (fused.rs `LinkFuse`); empty for bounce-back and for the lean f32
-    /// layout of an interpolated wall
+    /// per-link copies of f*_kb(x) for the fused link pass (fused.rs
+    /// `LinkFuse`), kept by every sweep; empty for bounce-back, for the lean
+    /// f32 layout of an interpolated wall and with the link pass kept
+    /// separate (`set_fuse_links(false)`)
     side: Vec<T>,
-    /// whether `side` holds the copies of the state (the last step was a
-    /// remote one that kept them)
+    /// whether `side` holds the copies of the current state (the last
+    /// sweep kept them)
     side_ok: bool,
 }
 
@@ -67,8 +62,23 @@ impl<T: Storage> ListSolver<T> {
             let v = T::store(W[q] * (1.0 + 1.5 * cg), W[q]);
             f[opp(q) * s..opp(q) * s + layout.nf].iter_mut().for_each(|x| *x = v);
         }
-        let side = if FUSE_LINKS && params.boundary != Boundary::Bounceback && !lean { vec![T::default(); links.len()] } else { Vec::new() };
+        let side = if params.boundary != Boundary::Bounceback && !lean { vec![T::default(); links.len()] } else { Vec::new() };
         ListSolver { params, g, steps: 0, rho_ref: 1.0, spheres: geom.spheres, layout, links, f, scratch: LinkScratch::default(), side, side_ok: false }
+    }
+
+    /// Whether the link pass of an interpolated wall may run inside the
+    /// sweep (on by default where it can: f64, or f32 with its sub-run
+    /// cache; the results are bitwise those of the separate pass,
+    /// tests/lbm_list.rs). Off: the separate pass before each sweep (the
+    /// reference of that test), and no per-link copies.
+    pub fn set_fuse_links(&mut self, on: bool) {
+        let want = on && self.params.boundary != Boundary::Bounceback && self.layout.cached();
+        if want && self.side.is_empty() {
+            self.side = vec![T::default(); self.links.len()];
+        } else if !want {
+            self.side = Vec::new();
+        }
+        self.side_ok = false;
     }
 
     /// Kernel parameters of the current state.
@@ -123,20 +133,21 @@ impl<T: Storage> ListSolver<T> {
         } else {
             sweep(&self.layout, &mut self.f, remote, &p);
         }
-        self.side_ok = remote && !side.is_null();
+        self.side_ok = fused && !side.is_null();
         self.steps += 1;
     }
 
     /// Whether this step's link pass can run inside the sweep: an
     /// interpolated wall without mass correction (that needs the deficit
-    /// summed over all links first), a fused collision, and in a local step
-    /// the side copies kept by the remote step before.
+    /// summed over all links first), a fused collision, and the side copies
+    /// of f*_kb(x) kept by the sweep before (the one value of a link that
+    /// sits in a slot another chunk's sweep overwrites, in either state:
+    /// fused.rs `LinkFuse`).
     fn can_fuse(&self) -> bool {
-        FUSE_LINKS
+        self.side_ok
             && self.params.boundary != Boundary::Bounceback
             && !self.params.mass_correction
             && Kind::of(&self.kernel_params()).is_some()
-            && (self.next_remote() || self.side_ok)
     }
 
     /// One time step (link pass where needed, then the AA sweep).

@@ -29,6 +29,13 @@ use rayon::prelude::*;
 /// Links per chunk of the parallel pass (rounded up to a node boundary).
 const LCHUNK: usize = 4096;
 
+/// How many links ahead the pass prefetches the slots a link reads: they
+/// are scattered over the 19 population arrays, and the loads of a link
+/// missed the cache one after the other (perf annotate: half the pass's
+/// time on the load of f*_k(x) in the fused CLI sweep); the lines are those
+/// the sweep of the chunk loads next, so this adds no memory traffic.
+const PREFETCH: usize = 24;
+
 /// The wall links, sorted by fluid node and direction (struct of arrays;
 /// back and qw only for interpolated walls).
 #[derive(Debug, Clone)]
@@ -202,6 +209,9 @@ pub(super) unsafe fn chunk_pass<T: Storage>(lay: &Layout, links: &Links<T>, f: *
     let mut deficit = 0.0;
     let mut vals = [0.0f64; Q];
     let mut l = l0;
+    for li in l0..(l0 + PREFETCH).min(l1) {
+        prefetch_link(lay, links, f, li, pass.remote, interp);
+    }
     while l < l1 {
         let x = (links.cell_k[l] >> 5) as usize;
         let mut e = l;
@@ -209,6 +219,9 @@ pub(super) unsafe fn chunk_pass<T: Storage>(lay: &Layout, links: &Links<T>, f: *
             e += 1;
         }
         for (j, li) in (l..e).enumerate() {
+            if li + PREFETCH < links.len() {
+                prefetch_link(lay, links, f, li + PREFETCH, pass.remote, interp);
+            }
             let k = (links.cell_k[li] & 31) as usize;
             let kb = opp(k);
             let w = W[k];
@@ -265,4 +278,76 @@ pub(super) unsafe fn chunk_pass<T: Storage>(lay: &Layout, links: &Links<T>, f: *
         l = e;
     }
     deficit
+}
+
+/// `chunk_pass` for CLI inside the fused sweep (no force, no mass
+/// correction, f*_kb(x) from the side copies): the same values with the
+/// same operations, each written as soon as it is computed. That is exact
+/// for CLI: the one slot a link writes (kb of x) is read by another link
+/// only in a two-sided gap (x - c_k solid), where this link takes f*_k(x)
+/// alone and reads nothing else.
+///
+/// SAFETY: as `chunk_pass`; side holds links.len() values.
+pub(super) unsafe fn chunk_cli<T: Storage>(lay: &Layout, links: &Links<T>, f: *mut T, l0: usize, l1: usize, remote: bool, side: *const T) {
+    let s = lay.stride;
+    for li in l0..(l0 + PREFETCH).min(l1) {
+        prefetch_link(lay, links, f, li, remote, true);
+    }
+    for li in l0..l1 {
+        if li + PREFETCH < links.len() {
+            prefetch_link(lay, links, f, li + PREFETCH, remote, true);
+        }
+        let b = links.back[li];
+        if b == u32::MAX {
+            // v = f*_k(x), already in its slot (f64: stored values are the
+            // values; f32 rounds through the shift, so the value is stored again)
+            if std::mem::size_of::<T>() == 8 {
+                continue;
+            }
+        }
+        let ck = links.cell_k[li];
+        let (x, k) = ((ck >> 5) as usize, (ck & 31) as usize);
+        let kb = opp(k);
+        let w = W[k];
+        // SAFETY: addresses of fluid indices of the layout; li < links.len()
+        unsafe {
+            let fk = (*f.add(kb * s + x)).load(w);
+            let v = if b == u32::MAX {
+                fk
+            } else {
+                let qw = links.qw[li].load(0.0);
+                let kap = (1.0 - 2.0 * qw) / (1.0 + 2.0 * qw);
+                let fb = (*f.add(if remote { kb * s + b as usize } else { k * s + x })).load(w);
+                fk + kap * (fb - (*side.add(li)).load(w))
+            };
+            *f.add(kb * s + x) = T::store(v, W[kb]);
+        }
+    }
+}
+
+/// Prefetches the slots link li reads: f*_k(x) (slot kb of x, also the slot
+/// it writes) and, for an interpolated wall, f*_k(b) (slot kb of b in state
+/// A, slot k of x in state B). A hint only: no value changes.
+#[inline(always)]
+fn prefetch_link<T: Storage>(lay: &Layout, links: &Links<T>, f: *const T, li: usize, remote: bool, interp: bool) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let s = lay.stride;
+        let ck = links.cell_k[li];
+        let (x, k) = ((ck >> 5) as usize, (ck & 31) as usize);
+        let kb = opp(k);
+        // wrapping: a prefetch of any address is harmless, none is dereferenced
+        let at = |a: usize| f.wrapping_add(a) as *const i8;
+        // SAFETY: prefetch never faults
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(at(kb * s + x)) };
+        if interp {
+            let b = links.back[li];
+            let a = if !remote { k * s + x } else if b != u32::MAX { kb * s + b as usize } else { return };
+            // SAFETY: as above
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(at(a)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (lay, links, f, li, remote, interp);
 }

@@ -17,7 +17,8 @@
 //! operations in the same order (TRT / BGK as `sweep::collide_chunk`'s
 //! passes, RR as `rr_collide`, ghost-rate linear TRT as `collide_ghost`),
 //! so the results are bitwise those of the dense reference kernel.
-use super::boundary::{LinkPass, Links, chunk_pass};
+use super::boundary::{LinkPass, Links, chunk_cli, chunk_pass};
+use crate::lbm::solver::Boundary;
 use super::layout::{CH, Layout, Sub};
 use super::store::Storage;
 use crate::lbm::kernel::{GhostScalars, KernelParams, ghost_node, proj};
@@ -120,10 +121,16 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
         if let (Some(l), Some((l0, l1))) = (lk, lr)
             && let Some(pass) = &l.pass
         {
-            debug_assert!(!l.side.is_null());
+            debug_assert!(!l.side.is_null() && !pass.measure && !pass.mass_correction);
             // SAFETY: the links of chunk c write only their own bounce-back
             // slots and read their own side copies, kept by the sweep before
-            unsafe { chunk_pass(lay, l.links, f, l0, l1, pass, &mut [], l.side as *const T) };
+            unsafe {
+                if pass.scheme == Boundary::Cli {
+                    chunk_cli(lay, l.links, f, l0, l1, remote, l.side as *const T);
+                } else {
+                    chunk_pass(lay, l.links, f, l0, l1, pass, &mut [], l.side as *const T);
+                }
+            }
         }
         let mut at = [std::ptr::null_mut::<T>(); Q];
         let mut direct = [true; Q];

@@ -40,21 +40,16 @@ macro_rules! each_pair {
     };
 }
 
-/// Groups of LANES nodes per chunk.
-const G: usize = CH / LANES;
-
-/// Chunk-local buffers of the remote step (stored values) and the address
-/// of every group of LANES nodes of a chunk in each set q.
+/// Chunk-local buffers of the remote step (stored values).
 pub(super) struct FusedScratch<T: Storage> {
     buf: [[T; CH]; Q],
     subs: [[Sub; CH]; Q],
     nsub: [usize; Q],
-    gp: [[*mut T; G]; Q],
 }
 
 impl<T: Storage> FusedScratch<T> {
     pub(super) fn new() -> Self {
-        FusedScratch { buf: [[T::default(); CH]; Q], subs: [[Sub::default(); CH]; Q], nsub: [0; Q], gp: [[std::ptr::null_mut(); G]; Q] }
+        FusedScratch { buf: [[T::default(); CH]; Q], subs: [[Sub::default(); CH]; Q], nsub: [0; Q] }
     }
 }
 
@@ -126,45 +121,43 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
             // SAFETY: the links of chunk c write only their own bounce-back slots
             unsafe { chunk_pass(lay, l.links, f, l0, l1, pass, &mut [], side) };
         }
-        let n = len.next_multiple_of(LANES);
-        let ng = n / LANES;
+        let mut at = [std::ptr::null_mut::<T>(); Q];
+        let mut direct = [true; Q];
         if !remote {
             for q in 0..Q {
-                for g in 0..ng {
-                    // SAFETY: i0 + len rounded up to LANES <= stride (a multiple of 16)
-                    sc.gp[q][g] = unsafe { f.add(q * lay.stride + i0 + g * LANES) };
-                }
+                // SAFETY: i0 + len rounded up to LANES <= stride (a multiple of 16)
+                at[q] = unsafe { f.add(q * lay.stride + i0) };
             }
         } else {
             for q in 0..Q {
-                let ns = lay.cached_remote_subruns(c, q, &mut sc.subs[q]);
-                sc.nsub[q] = ns;
-                let dst = sc.buf[q].as_mut_ptr();
-                for g in 0..ng {
-                    // SAFETY: g * LANES < CH
-                    sc.gp[q][g] = unsafe { dst.add(g * LANES) };
-                }
-                for s in &sc.subs[q][..ns] {
-                    let (a, b) = (s.m as usize, (s.m + s.len) as usize);
-                    for g in a.div_ceil(LANES)..b / LANES {
-                        // SAFETY: a sub-run address of this layout, g * LANES - a < s.len
-                        sc.gp[q][g] = unsafe { f.add(s.addr as usize + g * LANES - a) };
+                let n = lay.cached_remote_subruns(c, q, &mut sc.subs[q]);
+                sc.nsub[q] = n;
+                if n == 1 && len == CH {
+                    // SAFETY: a sub-run address of this layout
+                    at[q] = unsafe { f.add(sc.subs[q][0].addr as usize) };
+                } else {
+                    direct[q] = false;
+                    let dst = sc.buf[q].as_mut_ptr();
+                    for s in &sc.subs[q][..n] {
+                        // SAFETY: addr + len <= Q * stride, m + len <= CH
+                        unsafe { copy_run(f.add(s.addr as usize), dst.add(s.m as usize), s.len as usize) };
                     }
-                    // SAFETY: addr + len <= Q * stride, m + len <= CH
-                    buffered_parts(s, |m, l, addr| unsafe { copy_run(f.add(addr), dst.add(m), l) });
+                    at[q] = dst;
                 }
             }
         }
-        // SAFETY: every group pointer holds LANES values (array runs: n <=
-        // stride - i0 locally, a whole group of one sub-run remotely;
-        // buffers: CH)
+        // population q is read at set q and written to set opp(q)
+        let out: [*mut T; Q] = std::array::from_fn(|q| at[opp(q)]);
+        let n = len.next_multiple_of(LANES);
+        // SAFETY: every pointer holds n values (array runs: n <= stride - i0
+        // locally, n = CH = len for a direct remote run; buffers: CH)
         unsafe {
             match kind {
-                Kind::Trt => lanes::<T, TRT, X>(&sc.gp, ng, p, &ghost),
-                Kind::TrtLinear => lanes::<T, TRT_LINEAR, X>(&sc.gp, ng, p, &ghost),
-                Kind::Rr => lanes::<T, RR, X>(&sc.gp, ng, p, &ghost),
-                Kind::RrLinear => lanes::<T, RR_LINEAR, X>(&sc.gp, ng, p, &ghost),
-                Kind::Ghost => lanes::<T, GHOST, X>(&sc.gp, ng, p, &ghost),
+                Kind::Trt => lanes::<T, TRT, X>(&at, &out, n, p, &ghost),
+                Kind::TrtLinear => lanes::<T, TRT_LINEAR, X>(&at, &out, n, p, &ghost),
+                Kind::Rr => lanes::<T, RR, X>(&at, &out, n, p, &ghost),
+                Kind::RrLinear => lanes::<T, RR_LINEAR, X>(&at, &out, n, p, &ghost),
+                Kind::Ghost => lanes::<T, GHOST, X>(&at, &out, n, p, &ghost),
             }
         }
         if let (Some(l), Some((l0, l1))) = (lk, lr)
@@ -177,37 +170,19 @@ pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *m
                     let ck = links.cell_k[li];
                     let (m, k) = ((ck >> 5) as usize - i0, (ck & 31) as usize);
                     // SAFETY: f*_kb(x) is population kb's output, written to set k at chunk position m
-                    unsafe { *l.side.add(li) = *sc.gp[k][m / LANES].add(m % LANES) };
+                    unsafe { *l.side.add(li) = *at[k].add(m) };
                 }
             }
         }
         if remote {
-            for q in 0..Q {
+            for q in (0..Q).filter(|&q| !direct[q]) {
                 let src = sc.buf[q].as_ptr();
                 for s in &sc.subs[q][..sc.nsub[q]] {
                     // SAFETY: as the gather
-                    buffered_parts(s, |m, l, addr| unsafe { copy_run(src.add(m), f.add(addr), l) });
+                    unsafe { copy_run(src.add(s.m as usize), f.add(s.addr as usize), s.len as usize) };
                 }
             }
         }
-    }
-}
-
-/// Calls `f(m, len, addr)` for the parts of sub-run s that lie in groups of
-/// LANES chunk positions not wholly inside s (those go through the chunk
-/// buffer; a group inside one sub-run is read and written in the array).
-#[inline(always)]
-fn buffered_parts(s: &Sub, mut f: impl FnMut(usize, usize, usize)) {
-    let (a, b, addr) = (s.m as usize, (s.m + s.len) as usize, s.addr as usize);
-    let (g0, g1) = (a.div_ceil(LANES), b / LANES);
-    if g0 >= g1 {
-        return f(a, b - a, addr);
-    }
-    if a < g0 * LANES {
-        f(a, g0 * LANES - a, addr);
-    }
-    if g1 * LANES < b {
-        f(g1 * LANES, b - g1 * LANES, addr + g1 * LANES - a);
     }
 }
 
@@ -219,29 +194,20 @@ const RR: u8 = 2;
 const RR_LINEAR: u8 = 3;
 const GHOST: u8 = 4;
 
-/// For each group g < ng of LANES nodes: loads population q of the group
-/// from gp[q][g], collides them with collision K, stores population q to
-/// gp[opp(q)][g] (population q is read at set q and written to set opp(q)).
+/// For i in 0..n step LANES: loads population q of nodes i..i + LANES from
+/// inp[q], collides them with collision K, stores population q to out[q].
 ///
-/// SAFETY: every pointer valid for LANES values; the sets of one group are
-/// disjoint from those of the other groups.
+/// SAFETY: every pointer valid for n values; out[q] aliases only some inp[q'] at the same positions.
 #[inline(always)]
-unsafe fn lanes<T: Storage, const K: u8, const X: bool>(gp: &[[*mut T; G]; Q], ng: usize, p: &KernelParams, ghost: &GhostScalars) {
-    // a whole chunk in the order 0, 2, .., G - 2, 1, 3, .., G - 1: in a
-    // remote step the array runs of the x directions are one value off
-    // the cache lines, so group g + 1 loads the line group g has just
-    // stored into (other bytes); in that order the remote step of the 200^3
-    // box ran 50 instead of 30 MLUPS (1 thread, loaded machine, A/B in one
-    // binary), the local one unchanged within the noise
-    let il = ng == G;
-    for k in 0..ng {
-        let g = if il { if k < G / 2 { 2 * k } else { 2 * (k - G / 2) + 1 } } else { k };
+unsafe fn lanes<T: Storage, const K: u8, const X: bool>(inp: &[*mut T; Q], out: &[*mut T; Q], n: usize, p: &KernelParams, ghost: &GhostScalars) {
+
+    for i in (0..n).step_by(LANES) {
         // whole-group loads and stores (one vector each; element by element
         // the compiler kept them scalar)
         let mut v = [V::splat(0.0); Q];
         for q in 0..Q {
-            // SAFETY: a group pointer
-            v[q] = unsafe { load::<T, X>(gp[q][g], W[q]) };
+            // SAFETY: i + LANES <= n
+            v[q] = unsafe { load::<T, X>(inp[q].add(i), W[q]) };
         }
         match K {
             TRT => trt::<false>(&mut v, p),
@@ -252,7 +218,7 @@ unsafe fn lanes<T: Storage, const K: u8, const X: bool>(gp: &[[*mut T; G]; Q], n
         }
         for q in 0..Q {
             // SAFETY: as the loads
-            unsafe { store::<T, X>(gp[opp(q)][g], v[q], W[q]) };
+            unsafe { store::<T, X>(out[q].add(i), v[q], W[q]) };
         }
     }
 }

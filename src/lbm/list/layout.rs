@@ -35,21 +35,6 @@ use crate::lbm::lattice::{C, Q, opp};
 /// 19 x 128 values, 19.5 KB, stays in L1).
 pub const CH: usize = 128;
 
-/// The distance between population arrays for nf fluid nodes: nf rounded
-/// up to a multiple of 16, then to 48 modulo 1024, so consecutive arrays
-/// start 192 B (f32) or 384 B (f64) apart modulo 4 KiB. With a stride of a
-/// multiple of 4 KiB (a 200^3 box: 8 000 000 nodes) all 19 arrays alias
-/// modulo 4 KiB, and a remote step's loads of one array then wait on the
-/// stores just issued to another (4K aliasing: the store buffer compares
-/// the low 12 address bits first), which ran the remote step of the 200^3
-/// box slower than the local one (1 thread, loaded machine: 20 against 60
-/// MLUPS without the padding, 30 against 107 with it, the group order of
-/// fused.rs `lanes` fixing the rest).
-pub fn padded_stride(nf: usize) -> usize {
-    let s = nf.div_ceil(16) * 16;
-    s + (48 + 1024 - s % 1024) % 1024
-}
-
 /// A range of chunk positions m..m + len whose addresses are addr..addr + len
 /// (flat index into the population array).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -78,8 +63,8 @@ pub struct Layout {
     pub nz: usize,
     /// fluid nodes
     pub nf: usize,
-    /// distance between population arrays (`padded_stride`: a multiple of
-    /// 16, so 64-byte aligned arrays for f32 and f64, at least nf)
+    /// distance between population arrays: nf rounded up to a multiple of 16
+    /// (64-byte aligned arrays for f32 and f64)
     pub stride: usize,
     seg_x0: Vec<u16>,
     seg_x1: Vec<u16>,
@@ -131,7 +116,7 @@ impl Layout {
             row_start[r + 1] += row_start[r];
         }
         let nf = base;
-        let stride = padded_stride(nf);
+        let stride = nf.div_ceil(16) * 16;
         assert!((Q * stride) < u32::MAX as usize, "{nf} fluid nodes exceed the u32 addresses");
         let mut chunk_seg = Vec::with_capacity(nf.div_ceil(CH));
         let mut s = 0usize;

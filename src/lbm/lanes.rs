@@ -9,11 +9,6 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// Lanes of `V`: 8 f64, one AVX-512 register or two AVX2 ones.
 pub const LANES: usize = 8;
 
-/// LANES f64 values, operated on element-wise.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(64))]
-pub struct V(pub [f64; LANES]);
-
 /// The arithmetic a lane-generic collision needs: f64 itself and `V`, each
 /// with its operations against f64 scalars (applied to every lane).
 pub trait Lane:
@@ -39,67 +34,89 @@ impl Lane for f64 {
     }
 }
 
-impl Lane for V {
-    #[inline(always)]
-    fn splat(v: f64) -> V {
-        V([v; LANES])
-    }
-}
-
 macro_rules! ops {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for V {
-            type Output = V;
+    ($t:ident, $n:expr, $tr:ident, $f:ident, $op:tt) => {
+        impl $tr for $t {
+            type Output = $t;
             #[inline(always)]
-            fn $f(self, o: V) -> V {
-                let mut r = [0.0; LANES];
-                for k in 0..LANES {
+            fn $f(self, o: $t) -> $t {
+                let mut r = [0.0; $n];
+                for k in 0..$n {
                     r[k] = self.0[k] $op o.0[k];
                 }
-                V(r)
+                $t(r)
             }
         }
-        impl $tr<f64> for V {
-            type Output = V;
+        impl $tr<f64> for $t {
+            type Output = $t;
             #[inline(always)]
-            fn $f(self, o: f64) -> V {
-                let mut r = [0.0; LANES];
-                for k in 0..LANES {
+            fn $f(self, o: f64) -> $t {
+                let mut r = [0.0; $n];
+                for k in 0..$n {
                     r[k] = self.0[k] $op o;
                 }
-                V(r)
+                $t(r)
             }
         }
-        impl $tr<V> for f64 {
-            type Output = V;
+        impl $tr<$t> for f64 {
+            type Output = $t;
             #[inline(always)]
-            fn $f(self, o: V) -> V {
-                let mut r = [0.0; LANES];
-                for k in 0..LANES {
+            fn $f(self, o: $t) -> $t {
+                let mut r = [0.0; $n];
+                for k in 0..$n {
                     r[k] = self $op o.0[k];
                 }
-                V(r)
+                $t(r)
             }
         }
     };
 }
 
-ops!(Add, add, +);
-ops!(Sub, sub, -);
-ops!(Mul, mul, *);
-ops!(Div, div, /);
+/// A lane type of $n f64 values aligned to $align bytes, with `Lane`.
+macro_rules! lane_type {
+    ($(#[$doc:meta])* $t:ident, $n:expr, $align:literal) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[repr(C, align($align))]
+        pub struct $t(pub [f64; $n]);
 
-impl Neg for V {
-    type Output = V;
-    #[inline(always)]
-    fn neg(self) -> V {
-        let mut r = [0.0; LANES];
-        for k in 0..LANES {
-            r[k] = -self.0[k];
+        impl Lane for $t {
+            #[inline(always)]
+            fn splat(v: f64) -> $t {
+                $t([v; $n])
+            }
         }
-        V(r)
-    }
+
+        ops!($t, $n, Add, add, +);
+        ops!($t, $n, Sub, sub, -);
+        ops!($t, $n, Mul, mul, *);
+        ops!($t, $n, Div, div, /);
+
+        impl Neg for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn neg(self) -> $t {
+                let mut r = [0.0; $n];
+                for k in 0..$n {
+                    r[k] = -self.0[k];
+                }
+                $t(r)
+            }
+        }
+    };
 }
+
+lane_type!(
+    /// LANES f64 values, operated on element-wise.
+    V, LANES, 64
+);
+
+lane_type!(
+    /// 4 f64 values, one AVX2 register: the lane group of the AVX2 build of
+    /// the fused list sweep, whose 16 registers hold a collision's 19
+    /// populations as 19 of these far better than as 19 register pairs of `V`.
+    V4, 4, 32
+);
 
 #[cfg(test)]
 mod tests {
@@ -116,5 +133,8 @@ mod tests {
             assert_eq!(r.0[k], (x * y - 2.0 * x / y + (-x) * 0.7) / 3.0 + 1.0);
         }
         assert_eq!(V::splat(2.5).0, [2.5; LANES]);
+        let (c, d) = (V4(std::array::from_fn(|k| a.0[k])), V4(std::array::from_fn(|k| b.0[k])));
+        let r4 = (c * d - 2.0 * c / d + (-c) * 0.7) / 3.0 + 1.0;
+        assert_eq!(r4.0, std::array::from_fn(|k| r.0[k]));
     }
 }

@@ -22,7 +22,8 @@ use crate::lbm::solver::Boundary;
 use super::layout::{CH, Layout, Sub};
 use super::store::Storage;
 use crate::lbm::kernel::{GhostScalars, KernelParams, ghost_node, proj};
-use crate::lbm::lanes::{LANES, Lane, V};
+use super::simd::{AVX2, Group, copy_sub};
+use crate::lbm::lanes::{LANES, Lane, V, V4};
 use crate::lbm::lattice::{Q, W, opp};
 use crate::lbm::rr::rr_node;
 
@@ -113,7 +114,7 @@ pub struct LinkFuse<'a, T: Storage> {
 /// these chunks; lk's side, if not null, holds links.len() values.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn fused_chunks<T: Storage, const X: bool>(lay: &Layout, f: *mut T, c0: usize, c1: usize, remote: bool, p: &KernelParams, kind: Kind, sc: &mut FusedScratch<T>, lk: Option<&LinkFuse<T>>) {
+pub(super) unsafe fn fused_chunks<T: Storage, const X: u8>(lay: &Layout, f: *mut T, c0: usize, c1: usize, remote: bool, p: &KernelParams, kind: Kind, sc: &mut FusedScratch<T>, lk: Option<&LinkFuse<T>>) {
     let ghost = GhostScalars::new(p);
     let pf = prefetch();
     for c in c0..c1 {
@@ -244,43 +245,100 @@ const RR: u8 = 2;
 const RR_LINEAR: u8 = 3;
 const GHOST: u8 = 4;
 
-/// For i in 0..n step LANES: loads population q of nodes i..i + LANES from
-/// inp[q], collides them with collision K, stores population q to out[q].
+/// For i in 0..n step the lane group: loads population q of the group's
+/// nodes from inp[q], collides them with collision K, stores population q to
+/// out[q]. The AVX2 build takes groups of 4 (`V4`, one register each), the
+/// others of 8 (`V`).
 ///
-/// SAFETY: every pointer valid for n values; out[q] aliases only some inp[q'] at the same positions.
+/// SAFETY: every pointer valid for n values (n a multiple of 8); out[q]
+/// aliases only some inp[q'] at the same positions; X as `fused_chunks`.
 #[inline(always)]
-unsafe fn lanes<T: Storage, const K: u8, const X: bool>(inp: &[*mut T; Q], out: &[*mut T; Q], n: usize, p: &KernelParams, ghost: &GhostScalars) {
-
-    for i in (0..n).step_by(LANES) {
-        // whole-group loads and stores (one vector each; element by element
-        // the compiler kept them scalar)
-        let mut v = [V::splat(0.0); Q];
-        for q in 0..Q {
-            // SAFETY: i + LANES <= n
-            v[q] = unsafe { load::<T, X>(inp[q].add(i), W[q]) };
-        }
-        match K {
-            TRT => trt::<false>(&mut v, p),
-            TRT_LINEAR => trt::<true>(&mut v, p),
-            RR => rr_node::<V, false>(&mut v, p),
-            RR_LINEAR => rr_node::<V, true>(&mut v, p),
-            _ => ghost_node(&mut v, ghost),
-        }
-        for q in 0..Q {
-            // SAFETY: as the loads
-            unsafe { store::<T, X>(out[q].add(i), v[q], W[q]) };
+unsafe fn lanes<T: Storage, const K: u8, const X: u8>(inp: &[*mut T; Q], out: &[*mut T; Q], n: usize, p: &KernelParams, ghost: &GhostScalars) {
+    unsafe {
+        if X == AVX2 {
+            lanes_of::<T, V4, K, X>(inp, out, n, p, ghost)
+        } else {
+            lanes_of::<T, V, K, X>(inp, out, n, p, ghost)
         }
     }
 }
 
+/// `lanes` with lane group L.
+///
+/// SAFETY: as `lanes`.
+#[inline(always)]
+unsafe fn lanes_of<T: Storage, L: Group, const K: u8, const X: u8>(inp: &[*mut T; Q], out: &[*mut T; Q], n: usize, p: &KernelParams, ghost: &GhostScalars)
+where
+    f64: std::ops::Add<L, Output = L> + std::ops::Sub<L, Output = L> + std::ops::Mul<L, Output = L> + std::ops::Div<L, Output = L>,
+{
+    for i in (0..n).step_by(L::N) {
+        // whole-group loads and stores (one vector each; element by element
+        // the compiler kept them scalar)
+        let mut v = [L::splat(0.0); Q];
+        for q in 0..Q {
+            // SAFETY: i + L::N <= n
+            v[q] = unsafe { L::load::<T, X>(inp[q].add(i), W[q]) };
+        }
+        match K {
+            TRT => trt::<L, false>(&mut v, p),
+            TRT_LINEAR => trt::<L, true>(&mut v, p),
+            RR => rr_node::<L, false>(&mut v, p),
+            RR_LINEAR => rr_node::<L, true>(&mut v, p),
+            _ => ghost_node(&mut v, ghost),
+        }
+        for q in 0..Q {
+            // SAFETY: as the loads
+            unsafe { v[q].store::<T, X>(out[q].add(i), W[q]) };
+        }
+    }
+}
+
+/// The scalars of `trt` (non-generic: inside a function generic over the
+/// lane type, `f64 * f64` would resolve to the `f64: Mul<L>` bound), each
+/// the same expression as before, so the same bits.
+struct TrtScalars {
+    /// 0.5 g
+    hg: [f64; 3],
+    /// fp 3 w_0, with fp = 1 - ω+/2 (fm = 1 - ω-/2 below)
+    fp3w0: f64,
+    /// per pair q = 1..=9 (index q): 3 w_q, fp w_q, fm 3 w_q (c_q·g)
+    tw: [f64; 10],
+    fpw: [f64; 10],
+    sb: [f64; 10],
+    /// c_q·g
+    pg: [f64; 10],
+}
+
+impl TrtScalars {
+    #[inline(always)]
+    fn new(p: &KernelParams) -> TrtScalars {
+        let g = p.g;
+        let fp = 1.0 - 0.5 * p.op;
+        let fm = 1.0 - 0.5 * p.om;
+        let pg = proj(p.g);
+        let (mut tw, mut fpw, mut sb) = ([0.0; 10], [0.0; 10], [0.0; 10]);
+        for q in 1..10 {
+            let w = W[q];
+            tw[q] = 3.0 * w;
+            fpw[q] = fp * w;
+            sb[q] = fm * 3.0 * w * pg[q];
+        }
+        TrtScalars { hg: [0.5 * g[0], 0.5 * g[1], 0.5 * g[2]], fp3w0: fp * 3.0 * W[0], tw, fpw, sb, pg }
+    }
+}
+
 /// TRT / BGK with Guo forcing (nonlinear) or its linear Stokes form, in
-/// place on LANES nodes: `sweep::collide_chunk`'s moments and pair passes
+/// place on a lane group: `sweep::collide_chunk`'s moments and pair passes
 /// with the same expressions.
 #[inline(always)]
-fn trt<const LINEAR: bool>(b: &mut [V; Q], p: &KernelParams) {
+fn trt<L: Lane, const LINEAR: bool>(b: &mut [L; Q], p: &KernelParams)
+where
+    f64: std::ops::Add<L, Output = L> + std::ops::Sub<L, Output = L> + std::ops::Mul<L, Output = L> + std::ops::Div<L, Output = L>,
+{
     let g = p.g;
+    let k = TrtScalars::new(p);
     let mut rr = b[0];
-    let mut dd = [V::splat(0.0); 10];
+    let mut dd = [L::splat(0.0); 10];
     // the loops over q are written out (`each_pair!`): as loops, the
     // compiler vectorised them across q, with gathers, instead of across
     // the lanes
@@ -292,13 +350,10 @@ fn trt<const LINEAR: bool>(b: &mut [V; Q], p: &KernelParams) {
         }};
     }
     each_pair!(moment);
-    let jx = dd[1] + dd[4] + dd[5] + dd[6] + dd[7] + 0.5 * g[0];
-    let jy = dd[2] + dd[4] - dd[5] + dd[8] + dd[9] + 0.5 * g[1];
-    let jz = dd[3] + dd[6] - dd[7] + dd[8] - dd[9] + 0.5 * g[2];
+    let jx = dd[1] + dd[4] + dd[5] + dd[6] + dd[7] + k.hg[0];
+    let jy = dd[2] + dd[4] - dd[5] + dd[8] + dd[9] + k.hg[1];
+    let jz = dd[3] + dd[6] - dd[7] + dd[8] - dd[9] + k.hg[2];
     let (op, om) = (p.op, p.om);
-    let fp = 1.0 - 0.5 * op;
-    let fm = 1.0 - 0.5 * om;
-    let pg = proj(p.g);
     if LINEAR {
         let f0 = b[0];
         b[0] = f0 - op * (f0 - W[0] * rr);
@@ -307,10 +362,9 @@ fn trt<const LINEAR: bool>(b: &mut [V; Q], p: &KernelParams) {
             ($q:expr) => {{
                 let q = $q;
                 let w = W[q];
-                let sb = fm * 3.0 * w * pg[q];
                 let (x, y) = (b[q], b[q + 9]);
                 let a = -op * (0.5 * (x + y) - w * rr);
-                let c = -om * (0.5 * (x - y) - 3.0 * w * pj[q]) + sb;
+                let c = -om * (0.5 * (x - y) - k.tw[q] * pj[q]) + k.sb[q];
                 b[q] = x + (a + c);
                 b[q + 9] = y + (a - c);
             }};
@@ -322,133 +376,23 @@ fn trt<const LINEAR: bool>(b: &mut [V; Q], p: &KernelParams) {
         let u2 = x * x + y * y + z * z;
         let ug = x * g[0] + y * g[1] + z * g[2];
         let f0 = b[0];
-        b[0] = f0 - (op * (f0 - W[0] * rr * (1.0 - 1.5 * u2)) + fp * 3.0 * W[0] * ug);
+        b[0] = f0 - (op * (f0 - W[0] * rr * (1.0 - 1.5 * u2)) + k.fp3w0 * ug);
         let pu = [x, x, y, z, x + y, x - y, x + z, x - z, y + z, y - z];
         macro_rules! nonlin {
             ($q:expr) => {{
             let q = $q;
             let w = W[q];
-            let cg = pg[q];
-            let sb = fm * 3.0 * w * cg;
+            let cg = k.pg[q];
             let (fa, fb) = (b[q], b[q + 9]);
             let cu = pu[q];
             let ep = w * rr * (1.0 + 4.5 * cu * cu - 1.5 * u2);
-            let em = 3.0 * w * rr * cu;
-            let a = -op * (0.5 * (fa + fb) - ep) + fp * w * (9.0 * cu * cg - 3.0 * ug);
-            let c = -om * (0.5 * (fa - fb) - em) + sb;
+            let em = k.tw[q] * rr * cu;
+            let a = -op * (0.5 * (fa + fb) - ep) + k.fpw[q] * (9.0 * cu * cg - 3.0 * ug);
+            let c = -om * (0.5 * (fa - fb) - em) + k.sb[q];
             b[q] = fa + (a + c);
             b[q + 9] = fb + (a - c);
             }};
         }
         each_pair!(nonlin);
-    }
-}
-
-
-
-/// LANES populations of weight w at p (stored values) as f64. With `X`
-/// (only in the AVX-512 build of the sweep) one vector load (and one
-/// conversion for f32): element by element, the compiler vectorised the
-/// 19 loads of a lane across populations instead (gathers); the values are
-/// the same IEEE operations as `Storage::load`.
-///
-/// SAFETY: p valid for LANES values; X only where the CPU has AVX-512F.
-#[inline(always)]
-unsafe fn load<T: Storage, const X: bool>(p: *const T, w: f64) -> V {
-    #[cfg(target_arch = "x86_64")]
-    if X {
-        use std::arch::x86_64::*;
-        // SAFETY: T is f64 or f32 (size 8 or 4), p valid for LANES values
-        unsafe {
-            let v = if std::mem::size_of::<T>() == 8 {
-                _mm512_loadu_pd(p as *const f64)
-            } else {
-                _mm512_add_pd(_mm512_cvtps_pd(_mm256_loadu_ps(p as *const f32)), _mm512_set1_pd(w))
-            };
-            return std::mem::transmute::<__m512d, V>(v);
-        }
-    }
-    let mut v = V::splat(0.0);
-    for l in 0..LANES {
-        // SAFETY: l < LANES
-        v.0[l] = unsafe { *p.add(l) }.load(w);
-    }
-    v
-}
-
-/// Stores LANES populations of weight w at p, the inverse of `load`
-/// (`Storage::store`; f32: v - w rounded to nearest, as `as f32`).
-///
-/// SAFETY: as `load`.
-#[inline(always)]
-unsafe fn store<T: Storage, const X: bool>(p: *mut T, v: V, w: f64) {
-    #[cfg(target_arch = "x86_64")]
-    if X {
-        use std::arch::x86_64::*;
-        // SAFETY: as in load
-        unsafe {
-            let x = std::mem::transmute::<V, __m512d>(v);
-            if std::mem::size_of::<T>() == 8 {
-                _mm512_storeu_pd(p as *mut f64, x);
-            } else {
-                _mm256_storeu_ps(p as *mut f32, _mm512_cvtpd_ps(_mm512_sub_pd(x, _mm512_set1_pd(w))));
-            }
-            return;
-        }
-    }
-    for l in 0..LANES {
-        // SAFETY: l < LANES
-        unsafe { *p.add(l) = T::store(v.0[l], w) };
-    }
-}
-
-/// d[k] = s[k] for k < len (stored values, moved bit for bit): with `X`
-/// and `masked` by `copy_masked`, else as `sweep::copy_run`.
-///
-/// SAFETY: s and d valid for len > 0 values, not overlapping; X only where
-/// the CPU has AVX-512F and VL.
-#[inline(always)]
-unsafe fn copy_sub<T: Storage, const X: bool>(s: *const T, d: *mut T, len: usize, masked: bool) {
-    #[cfg(target_arch = "x86_64")]
-    if X && masked {
-        return unsafe { copy_masked(s, d, len) };
-    }
-    let _ = masked;
-    unsafe { super::sweep::copy_run(s, d, len, |v: T| v) }
-}
-
-/// d[k] = s[k] for k < len by masked 8-value moves (one 512-bit vector of
-/// f64 or 256-bit of f32): the first 16 values always as two moves whose
-/// masks cover min(len, 8) and min(len - 8, 8) values (a move with an empty
-/// mask touches no memory), a loop only beyond 16. The sub-runs of a random
-/// array are ~9 values of varying length: `copy_run`'s branches on the
-/// length (three copies below 4, a loop of 4-groups) were mispredicted on
-/// most runs. No value outside the run is read or written.
-///
-/// SAFETY: as `copy_sub`.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn copy_masked<T: Storage>(s: *const T, d: *mut T, len: usize) {
-    use std::arch::x86_64::*;
-    #[inline(always)]
-    unsafe fn mv<T>(s: *const T, d: *mut T, n: usize) {
-        let m = (((1u32 << n.min(8)) - 1) & 0xff) as __mmask8;
-        // SAFETY: the masked-out lanes are neither read nor written
-        unsafe {
-            if std::mem::size_of::<T>() == 8 {
-                _mm512_mask_storeu_pd(d as *mut f64, m, _mm512_maskz_loadu_pd(m, s as *const f64));
-            } else {
-                _mm256_mask_storeu_ps(d as *mut f32, m, _mm256_maskz_loadu_ps(m, s as *const f32));
-            }
-        }
-    }
-    unsafe {
-        mv(s, d, len);
-        mv(s.wrapping_add(8), d.wrapping_add(8), len.saturating_sub(8));
-        let mut k = 16;
-        while k < len {
-            mv(s.add(k), d.add(k), len - k);
-            k += 8;
-        }
     }
 }

@@ -63,8 +63,7 @@ pub struct Layout {
     pub nz: usize,
     /// fluid nodes
     pub nf: usize,
-    /// distance between population arrays: nf rounded up to a multiple of 16
-    /// (64-byte aligned arrays for f32 and f64)
+    /// distance between population arrays (`padded_stride`)
     pub stride: usize,
     seg_x0: Vec<u16>,
     seg_x1: Vec<u16>,
@@ -116,7 +115,7 @@ impl Layout {
             row_start[r + 1] += row_start[r];
         }
         let nf = base;
-        let stride = nf.div_ceil(16) * 16;
+        let stride = padded_stride(nf);
         assert!((Q * stride) < u32::MAX as usize, "{nf} fluid nodes exceed the u32 addresses");
         let mut chunk_seg = Vec::with_capacity(nf.div_ceil(CH));
         let mut s = 0usize;
@@ -356,6 +355,18 @@ impl Layout {
     }
 }
 
+/// The distance between population arrays for nf fluid nodes: the smallest
+/// value >= nf that is 16 modulo 32. A multiple of 16 keeps every array
+/// 64-byte aligned in f32 and f64; being an odd multiple of 16 puts array q
+/// 2q (f64) or q (f32) cache lines modulo 64 off array 0, so the 19 arrays
+/// fall into distinct sets of the 64-set L1 and of L2. With a stride of a
+/// multiple of 4 KiB (200^3 = 8 000 000 nodes in f64) all 19 streams of a
+/// sweep map to one 8-way set and evict each other's lines.
+pub fn padded_stride(nf: usize) -> usize {
+    let s = nf.div_ceil(16) * 16;
+    if s % 32 == 0 { s + 16 } else { s }
+}
+
 /// Appends a sub-run, merged into the previous one when contiguous.
 #[inline(always)]
 fn push(out: &mut [Sub; CH], n: &mut usize, m: usize, len: usize, addr: u32) {
@@ -426,6 +437,19 @@ mod tests {
                     }
                 }
                 assert!(seen.iter().all(|&v| v));
+            }
+        }
+    }
+
+    /// The stride keeps the arrays aligned and off a common L1 set.
+    #[test]
+    fn stride_is_aligned_and_off_set() {
+        for nf in [1, 15, 16, 17, 31, 32, 33, 8_000_000, 530_849] {
+            let s = padded_stride(nf);
+            assert!(s >= nf && s < nf + 48 && s % 16 == 0 && (s / 16) % 2 == 1, "nf {nf}: {s}");
+            for size in [4, 8] {
+                let sets: std::collections::BTreeSet<usize> = (0..Q).map(|q| (q * s * size / 64) % 64).collect();
+                assert_eq!(sets.len(), Q, "nf {nf}, {size}-byte values");
             }
         }
     }

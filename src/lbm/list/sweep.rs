@@ -15,6 +15,7 @@
 //! thread count.
 use super::layout::{CH, Layout, Sub};
 use super::fused::{FusedScratch, Kind, LinkFuse, fused_chunks};
+use super::simd::{AVX2, AVX512, GENERIC};
 use super::store::Storage;
 use crate::lbm::kernel::{KernelParams, collide, collide_ghost_chunk, proj};
 use crate::lbm::rr::rr_collide_chunk;
@@ -214,7 +215,7 @@ pub fn sweep_links<T: Storage>(lay: &Layout, f: &mut [T], remote: bool, p: &Kern
                     Isa::Avx512 => fused_avx512(lay, fp.0, c0, c1, remote, p, kind, &mut sc, lk),
                     #[cfg(target_arch = "x86_64")]
                     Isa::Avx2 => fused_avx2(lay, fp.0, c0, c1, remote, p, kind, &mut sc, lk),
-                    Isa::Generic => fused_chunks::<T, false>(lay, fp.0, c0, c1, remote, p, kind, &mut sc, lk),
+                    Isa::Generic => fused_chunks::<T, GENERIC>(lay, fp.0, c0, c1, remote, p, kind, &mut sc, lk),
                 }
             }
         });
@@ -261,7 +262,7 @@ unsafe fn chunks_avx512<T: Storage>(lay: &Layout, f: *mut T, c0: usize, c1: usiz
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn fused_avx2<T: Storage>(lay: &Layout, f: *mut T, c0: usize, c1: usize, remote: bool, p: &KernelParams, kind: Kind, sc: &mut FusedScratch<T>, lk: Option<&LinkFuse<T>>) {
-    unsafe { fused_chunks::<T, false>(lay, f, c0, c1, remote, p, kind, sc, lk) }
+    unsafe { fused_chunks::<T, AVX2>(lay, f, c0, c1, remote, p, kind, sc, lk) }
 }
 
 /// `fused_chunks` compiled for AVX-512.
@@ -269,7 +270,7 @@ unsafe fn fused_avx2<T: Storage>(lay: &Layout, f: *mut T, c0: usize, c1: usize, 
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn fused_avx512<T: Storage>(lay: &Layout, f: *mut T, c0: usize, c1: usize, remote: bool, p: &KernelParams, kind: Kind, sc: &mut FusedScratch<T>, lk: Option<&LinkFuse<T>>) {
-    unsafe { fused_chunks::<T, true>(lay, f, c0, c1, remote, p, kind, sc, lk) }
+    unsafe { fused_chunks::<T, AVX512>(lay, f, c0, c1, remote, p, kind, sc, lk) }
 }
 
 /// Gather, collide, scatter of chunks c0..c1 (the regularised TRT).

@@ -4,11 +4,11 @@
 # case, value, mlups, mlups_remote_step, mlups_local_step.
 #
 # usage: tools/bench_lbm_knob_ab.sh BIN  (under /work/bin/bench)
-# env: KNOB (CALIB_LBM_HUGEPAGES), VALUES ("0 1"), REPS (1),
+# env: KNOB (CALIB_LBM_MASKED), VALUES ("0 1"), REPS (1),
 #      CASES ("box64 box32 rbb rcli rr55"), THREADS (2), STEPS (20)
 set -u
 bin=$1
-knob=${KNOB:-CALIB_LBM_HUGEPAGES}
+knob=${KNOB:-CALIB_LBM_MASKED}
 reps=${REPS:-1}
 cases=${CASES:-"box64 box32 rbb rcli rr55"}
 values=${VALUES:-"0 1"}

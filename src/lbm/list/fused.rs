@@ -1,7 +1,7 @@
 //! The fused AA step of a chunk: populations are read from, collided and
-//! written back to the population array itself, LANES nodes at a time
-//! (lanes.rs), with a chunk buffer only for the address sets that are not
-//! one contiguous run.
+//! written back to the population array itself, a lane group at a time
+//! (8 nodes, 4 in the AVX2 build; lanes.rs, simd.rs), with a chunk buffer
+//! only for the address sets that are not one contiguous run.
 //!
 //! - Local step (state B to A): R(x, q) of a chunk is the run q * stride + i0
 //!   for every q, so node x reads slot q and writes f*_q(x) to slot opp(q)

@@ -7,13 +7,8 @@
 # usage: tools/bench_lbm_bins_ab.sh REPS "CASES" BIN... (under /work/bin/bench)
 # cases: box64 box32 rbb rcli rbb32 rr55 trt55; env THREADS (2), STEPS (20)
 reps=$1; cases=$2; shift 2
-args() { case $1 in
-  box64) echo "--cells 200";; box32) echo "--cells 200 --precision f32";;
-  rbb) echo "--cells 96 --phi 0.4 --d 16";; rcli) echo "--cells 96 --phi 0.4 --d 16 --boundary cli";;
-  rbb32) echo "--cells 96 --phi 0.4 --d 16 --precision f32";;
-  rr55) echo "--cells 55 --phi 0.4 --d 16 --n-spheres 16 --collision rr";;
-  trt55) echo "--cells 55 --phi 0.4 --d 16 --n-spheres 16";; esac; }
+. "$(dirname "$0")/lbm_bench_cases.sh"
 for r in $(seq $reps); do for c in $cases; do for b in "$@"; do
   out=$($b lbm bench --threads ${THREADS:-2} --steps ${STEPS:-20} --no-stream --layout list $(args $c) --json)
-  echo "$c $(basename $b) $(python3 -c "import json,sys; v=json.load(sys.stdin); print('%.1f %.1f %.1f' % (v['mlups'], v.get('mlups_remote_step',0), v.get('mlups_local_step',0)))" <<<"$out")"
+  echo "$c $(basename $b) $(row "$out")"
 done; done; done

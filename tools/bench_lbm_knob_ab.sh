@@ -12,13 +12,8 @@ knob=${KNOB:-CALIB_LBM_MASKED}
 reps=${REPS:-1}
 cases=${CASES:-"box64 box32 rbb rcli rr55"}
 values=${VALUES:-"0 1"}
-args() { case $1 in
-  box64) echo "--cells 200";; box32) echo "--cells 200 --precision f32";;
-  rbb) echo "--cells 96 --phi 0.4 --d 16";; rcli) echo "--cells 96 --phi 0.4 --d 16 --boundary cli";;
-  rbb32) echo "--cells 96 --phi 0.4 --d 16 --precision f32";;
-  rr55) echo "--cells 55 --phi 0.4 --d 16 --n-spheres 16 --collision rr";;
-  trt55) echo "--cells 55 --phi 0.4 --d 16 --n-spheres 16";; esac; }
+. "$(dirname "$0")/lbm_bench_cases.sh"
 for r in $(seq "$reps"); do for c in $cases; do for v in $values; do
   out=$(env "$knob=$v" "$bin" lbm bench --threads "${THREADS:-2}" --steps "${STEPS:-20}" --no-stream --layout list $(args "$c") --json)
-  echo "$c $v $(python3 -c "import json,sys; v=json.load(sys.stdin); print('%.1f %.1f %.1f' % (v['mlups'], v.get('mlups_remote_step',0), v.get('mlups_local_step',0)))" <<<"$out")"
+  echo "$c $v $(row "$out")"
 done; done; done
